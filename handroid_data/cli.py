@@ -1,0 +1,43 @@
+"""The ``handroid`` console script.
+
+Each subcommand lives in its own module, which is imported only when that subcommand runs,
+so ``handroid --help`` and light commands stay fast. A subcommand module provides
+``add_arguments(parser)``, which sets ``parser.set_defaults(run=FUNC)``; ``FUNC(args)``
+returns the exit status.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "model": ("envs.model_cli", "show the robot spec and check the MuJoCo models"),
+    "mcap": ("handroid_data.mcap_cli", "inspect and recover MCAP episode recordings"),
+    "sim": ("envs.sim_cli", "run a short simulated rollout of an embodiment"),
+}
+
+
+def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="handroid", description="Handroid toolkit")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if argv and argv[0] == name:
+            importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(argv).parse_args(argv)
+    if not hasattr(args, "run"):
+        build_parser([args.command, "--help"]).parse_args([args.command, "--help"])
+    return int(args.run(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

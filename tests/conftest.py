@@ -1,0 +1,6 @@
+"""Test-wide settings: no network, no hub."""
+
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
