@@ -136,7 +136,7 @@ MODULES: tuple[Module, ...] = (
     Module("IV", "ring finger", "right leg"),
     Module("V", "little finger", "right arm"),
     Module("VI", "palm", "torso"),
-    Module("VII", "held", "central hip"),
+    Module("VII", "palm base", "central hip"),
 )
 
 
@@ -246,7 +246,9 @@ class RobotSpec:
         try:
             return self.embodiments[str(name)]
         except KeyError:
-            raise SpecError(f"unknown embodiment {name!r}; expected one of {sorted(self.embodiments)}") from None
+            raise SpecError(
+                f"unknown embodiment {name!r}; expected one of {sorted(self.embodiments)}"
+            ) from None
 
     def default_pose(self, embodiment: str) -> tuple[float, ...]:
         """Default joint positions of an embodiment, in spec order."""
@@ -291,7 +293,9 @@ _XC, _XM, _2XC = "XC330-T288-T", "XM430-W210-T", "2XC430-W250-T"
 _HAND, _HUM = EmbodimentName.HAND.value, EmbodimentName.HUMANOID.value
 
 
-def _digit(first: int, module: str, finger: str, part: str, side: str, abd: tuple[float, float]) -> list[Joint]:
+def _digit(
+    first: int, module: str, finger: str, part: str, side: str, abd: tuple[float, float]
+) -> list[Joint]:
     """Modules I, II and V: one abduction and three flexion joints (thumb/head, fingers/arms)."""
     head = module == "I"
     hand_roles = (
@@ -333,10 +337,10 @@ def _leg(first: int, module: str, finger: str, side: str, abd: tuple[float, floa
         # name, actuator, limits, hand role, humanoid role, hand default, humanoid default
         ("abd", _2XC, abd, f"{finger}_abduction", f"{side}_hip_roll", 0.0, 0.0),
         ("flex1", _XM, (-1.5, 2.0), f"{finger}_mcp_flexion", f"{side}_hip_pitch", 0.1, 0.25),
-        ("twist", _XC, (-0.8, 0.8), f"{finger}_twist (held)", f"{side}_thigh_yaw", 0.0, 0.0),
+        ("twist", _XC, (-0.8, 0.8), f"{finger}_twist", f"{side}_thigh_yaw", 0.0, 0.0),
         ("flex2", _2XC, (-2.3, 1.8), f"{finger}_pip_flexion", f"{side}_knee_pitch", 0.1, -0.5),
         ("flex3", _XM, (-1.4, 1.6), f"{finger}_dip_flexion", f"{side}_ankle_pitch", 0.1, 0.25),
-        ("roll", _XC, (-0.6, 0.6), f"{finger}_tip_roll (held)", f"{side}_ankle_roll", 0.0, 0.0),
+        ("roll", _XC, (-0.6, 0.6), f"{finger}_tip_roll", f"{side}_ankle_roll", 0.0, 0.0),
     )
     return [
         Joint(
@@ -372,11 +376,11 @@ def _build() -> RobotSpec:
     joints = [
         *_digit(1, "I", "thumb", "head", "", (-0.9, 0.9)),
         *_digit(5, "II", "index", "arm", "left", (-0.5, 1.7)),
-        _slide(9, "II", "index_slide (held, finger position)", "left_arm_slide (held, shoulder position)"),
+        _slide(9, "II", "index_slide", "left_arm_slide"),
         *_leg(10, "III", "middle", "left", (-0.5, 0.8)),
         *_leg(16, "IV", "ring", "right", (-0.8, 0.5)),
         *_digit(22, "V", "little", "arm", "right", (-1.7, 0.5)),
-        _slide(26, "V", "little_slide (held, finger position)", "right_arm_slide (held, shoulder position)"),
+        _slide(26, "V", "little_slide", "right_arm_slide"),
         Joint(
             number=27,
             name="m7_yaw",
@@ -385,7 +389,7 @@ def _build() -> RobotSpec:
             actuator=_XC,
             lower=-1.0,
             upper=1.0,
-            roles={_HAND: "palm_yaw (held)", _HUM: "hip_yaw"},
+            roles={_HAND: "palm_yaw", _HUM: "hip_yaw"},
             default={_HAND: 0.0, _HUM: 0.0},
         ),
     ]

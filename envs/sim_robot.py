@@ -1,0 +1,124 @@
+"""The simulated backend of the ``Robot`` interface: a MuJoCo scene under the servo model."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from envs.handroid_body import IMU_SITES
+from envs.robot import ImuReading, Robot, RobotState, check_targets
+from envs.scenes import FLANGE_WELD, SCENE_EMBODIMENT, load_model
+from handroid_data.arm_spec import ARM_JOINT_NAMES
+from handroid_data.spec import SPEC
+
+
+class SimRobot(Robot):
+    """Handroid in one of the scenes of :mod:`envs.scenes`.
+
+    ``control_hz`` sets the control period; each :meth:`step` runs ``control_dt / timestep``
+    physics steps in one ``mj_step`` call, the servos (MuJoCo ``dcmotor`` actuators) applying
+    the PD law with its speed-dependent limit at every physics step.
+    """
+
+    def __init__(
+        self, scene: str = "humanoid", control_hz: float = 50.0, model: mujoco.MjModel | None = None
+    ):
+        self.scene = scene
+        self.model = model if model is not None else load_model(scene)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.n_substeps = max(1, int(round(1.0 / (control_hz * m.opt.timestep))))
+        self.control_dt = self.n_substeps * m.opt.timestep
+        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
+        self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in SPEC.joint_names])
+        self._act = np.array([m.actuator(n).id for n in SPEC.joint_names])
+        self.has_arm = all(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) >= 0 for n in ARM_JOINT_NAMES)
+        if self.has_arm:
+            self._arm_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+            self._arm_vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+            self._arm_act = np.array([m.actuator(n).id for n in ARM_JOINT_NAMES])
+        self._imu = {
+            name: (
+                m.sensor(f"imu_{name}_quat").adr[0],
+                m.sensor(f"imu_{name}_gyro").adr[0],
+                m.sensor(f"imu_{name}_acc").adr[0],
+            )
+            for name in IMU_SITES
+        }
+        self._weld = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, FLANGE_WELD)
+        self._embodiment = SCENE_EMBODIMENT[scene]
+        self.reset()
+
+    @property
+    def embodiment(self) -> str:
+        return self._embodiment
+
+    def _set_embodiment(self, embodiment: str) -> None:
+        self._embodiment = embodiment
+
+    def reset(self, embodiment: str | None = None) -> RobotState:
+        """Reset the scene to its ``home`` keyframe, then put Handroid at ``embodiment``'s
+        default pose (instantly: this is a simulator reset, not a motion)."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("home").id)
+        if embodiment is not None:
+            pose = np.array(SPEC.default_pose(embodiment))
+            self.data.qpos[self._qadr] = pose
+            self.data.ctrl[self._act] = pose
+            self._embodiment = embodiment
+        else:
+            self._embodiment = SCENE_EMBODIMENT[self.scene]
+        mujoco.mj_forward(self.model, self.data)
+        return self.read_state()
+
+    def command(self, joint_targets: np.ndarray, arm_targets: np.ndarray | None = None) -> None:
+        self.data.ctrl[self._act] = check_targets(joint_targets, len(SPEC.joints), "joint_targets")
+        if arm_targets is not None:
+            if not self.has_arm:
+                raise ValueError(f"arm_targets: scene {self.scene!r} has no arm")
+            self.data.ctrl[self._arm_act] = check_targets(arm_targets, len(ARM_JOINT_NAMES), "arm_targets")
+
+    def step(self) -> RobotState:
+        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        return self.read_state()
+
+    def read_state(self) -> RobotState:
+        d = self.data
+        imu = {
+            name: ImuReading(
+                quat=d.sensordata[q : q + 4].copy(),
+                angular_velocity=d.sensordata[g : g + 3].copy(),
+                linear_acceleration=d.sensordata[a : a + 3].copy(),
+            )
+            for name, (q, g, a) in self._imu.items()
+        }
+        arm = (None, None, None)
+        if self.has_arm:
+            arm = (
+                d.qpos[self._arm_qadr].copy(),
+                d.qvel[self._arm_vadr].copy(),
+                d.actuator_force[self._arm_act].copy(),
+            )
+        return RobotState(
+            time=float(d.time),
+            embodiment=self._embodiment,
+            position=d.qpos[self._qadr].copy(),
+            velocity=d.qvel[self._vadr].copy(),
+            effort=d.actuator_force[self._act].copy(),
+            imu=imu,
+            arm_position=arm[0],
+            arm_velocity=arm[1],
+            arm_effort=arm[2],
+        )
+
+    # --- simulation-only ---------------------------------------------------------------
+
+    @property
+    def flange_attached(self) -> bool:
+        """Whether the electromagnetic flange holds Handroid (``hand_on_arm`` only)."""
+        return self._weld >= 0 and bool(self.data.eq_active[self._weld])
+
+    def set_flange(self, attached: bool) -> None:
+        """Energise (``True``) or release (``False``) the electromagnetic flange."""
+        if self._weld < 0:
+            raise ValueError(f"set_flange: scene {self.scene!r} has no flange")
+        self.data.eq_active[self._weld] = int(attached)
