@@ -4,11 +4,13 @@ For each joint with drive parameters ``kp, kd`` (joint units), peak effort ``tau
 velocity limit ``w_max`` (from ``handroid_data.spec``), the applied effort is
 
     tau = clip(kp * (q_target - q) - kd * qd,  lower(qd), upper(qd))
-    upper(qd) = tau_p * clip(1 - qd / w_max, 0, 1)
-    lower(qd) = -tau_p * clip(1 + qd / w_max, 0, 1)
+    upper(qd) = min(tau_p,  tau_p * (1 - qd / w_max))
+    lower(qd) = max(-tau_p, -tau_p * (1 + qd / w_max))
 
 i.e. the DC-motor torque-speed line through the peak torque and the velocity limit, and
-never more than the peak torque. It is realised natively by MuJoCo's ``dcmotor`` actuator
+never more than the peak torque. The available torque in the direction of motion falls
+linearly to zero at ``w_max``; driven faster than that (by an external load), the motor at
+full voltage brakes, as a real one does. It is realised natively by MuJoCo's ``dcmotor`` actuator
 with a position input: its on-board controller commands the PD torque, the drive voltage is
 clamped at the nominal 12 V, and a torque saturation at ``tau_p``. That keeps the servo inside
 ``mj_step`` (no Python per physics step, and batched stepping works unchanged);
@@ -62,6 +64,6 @@ def servo_effort(q_target: np.ndarray, q: np.ndarray, qd: np.ndarray, spec: Robo
     w_max = np.array([d.velocity_limit for d in drives])
     q_target = np.clip(q_target, [j.lower for j in spec.joints], [j.upper for j in spec.joints])
     tau = kp * (q_target - q) - kd * qd
-    upper = peak * np.clip(1.0 - qd / w_max, 0.0, 1.0)
-    lower = -peak * np.clip(1.0 + qd / w_max, 0.0, 1.0)
+    upper = peak * np.minimum(1.0, 1.0 - qd / w_max)
+    lower = -peak * np.minimum(1.0, 1.0 + qd / w_max)
     return np.clip(tau, lower, upper)

@@ -90,7 +90,6 @@ def _add_joint(body: mujoco.MjsBody, spec: RobotSpec, name: str, axis) -> None:
         range=[j.lower, j.upper],
         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
         armature=d.armature,
-        frictionloss=d.frictionloss,
         damping=0.0,
     )
 

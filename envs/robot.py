@@ -94,13 +94,12 @@ class Robot(ABC):
         start = np.array(self.read_state().position)
         goal = np.array(SPEC.default_pose(target))
         steps = max(1, int(round(duration / self.control_dt)))
-        state = self.read_state()
         for k in range(1, steps + 1):
             s = 0.5 - 0.5 * np.cos(np.pi * k / steps)
             self.command(start + s * (goal - start))
-            state = self.step()
+            self.step()
         self._set_embodiment(EmbodimentName(target).value)
-        return state
+        return self.read_state()
 
     def close(self) -> None:  # noqa: B027 - optional hook, a no-op in simulation
         """Release the hardware (nothing to do in simulation)."""

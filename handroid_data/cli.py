@@ -15,9 +15,10 @@ from collections.abc import Sequence
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("handroid_data.demo", "run the toolkit end to end on embedded defaults"),
     "model": ("envs.model_cli", "show the robot spec and check the MuJoCo models"),
     "mcap": ("handroid_data.mcap_cli", "inspect and recover MCAP episode recordings"),
-    "sim": ("envs.sim_cli", "run a short simulated rollout of an embodiment"),
+    "sim": ("envs.sim_cli", "run a short scripted rollout of a scene through the Robot interface"),
 }
 
 

@@ -52,6 +52,8 @@ class ActuatorModel:
     ``peak_torque`` and ``velocity_limit`` are the effective values found by a public system
     identification of these servos; ``stall_torque`` and ``no_load_speed`` are the datasheet
     figures at 12 V, kept for reference. Gains are joint-side, for a revolute joint.
+    Gearbox dry friction is not modelled: its ~0.005-0.01 N*m is below the other modelling
+    errors and would add one solver constraint per joint (about 25 % of the step time).
     """
 
     name: str
@@ -62,7 +64,6 @@ class ActuatorModel:
     kp: float  # N*m/rad, position gain of the simulated servo
     kd: float  # N*m*s/rad, velocity (damping) gain
     armature: float  # kg*m^2, rotor inertia reflected through the gearbox
-    frictionloss: float  # N*m, dry friction of the gearbox
     mass: float  # kg, one servo
 
 
@@ -82,7 +83,6 @@ ACTUATORS: dict[str, ActuatorModel] = {
             kp=4.0,
             kd=0.10,
             armature=0.003,
-            frictionloss=0.005,
             mass=0.0233,
         ),
         ActuatorModel(
@@ -94,7 +94,6 @@ ACTUATORS: dict[str, ActuatorModel] = {
             kp=12.0,
             kd=0.30,
             armature=0.008,
-            frictionloss=0.01,
             mass=0.082,
         ),
         ActuatorModel(
@@ -106,7 +105,6 @@ ACTUATORS: dict[str, ActuatorModel] = {
             kp=8.0,
             kd=0.20,
             armature=0.005,
-            frictionloss=0.008,
             mass=0.0982 / 2.0,  # one of the two axes of the dual servo
         ),
     )
@@ -149,7 +147,6 @@ class Drive:
     peak_effort: float
     velocity_limit: float
     armature: float
-    frictionloss: float
 
 
 @dataclass(frozen=True)
@@ -181,7 +178,6 @@ class Joint:
             peak_effort=a.peak_torque / r,
             velocity_limit=a.velocity_limit * r,
             armature=a.armature / r**2,
-            frictionloss=a.frictionloss / r,
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -24,16 +24,16 @@
         <site name="imu_torso"/>
         <site name="flange_plate" size="0.004" pos="-0.022 0 0" quat="0.5 -0.5 0.5 -0.5"/>
         <body name="m1_abd_link" pos="0 0 0.045">
-          <joint name="m1_abd" range="-0.9 0.9" armature="0.003" frictionloss="0.005" axis="1 0 0" limited="true"/>
+          <joint name="m1_abd" range="-0.9 0.9" armature="0.003" axis="1 0 0" limited="true"/>
           <geom name="m1_abd_geom" size="0.01 0.005" pos="0 0 0.005" quat="0 1 0 0" type="capsule" contype="2" rgba="0.9 0.55 0.2 1" mass="0.025"/>
           <body name="m1_flex1_link" pos="0 0 0.01">
-            <joint name="m1_flex1" range="-0.8 1.6" armature="0.003" frictionloss="0.005" axis="0 1 0" limited="true"/>
+            <joint name="m1_flex1" range="-0.8 1.6" armature="0.003" axis="0 1 0" limited="true"/>
             <geom name="m1_flex1_geom" size="0.01 0.005" pos="0 0 0.005" quat="0 1 0 0" type="capsule" contype="2" rgba="0.9 0.55 0.2 1" mass="0.025"/>
             <body name="m1_flex2_link" pos="0 0 0.01">
-              <joint name="m1_flex2" range="-0.8 1.6" armature="0.003" frictionloss="0.005" axis="0 1 0" limited="true"/>
+              <joint name="m1_flex2" range="-0.8 1.6" armature="0.003" axis="0 1 0" limited="true"/>
               <geom name="m1_flex2_geom" size="0.01 0.005" pos="0 0 0.005" quat="0 1 0 0" type="capsule" contype="2" rgba="0.9 0.55 0.2 1" mass="0.025"/>
               <body name="m1_flex3_link" pos="0 0 0.01">
-                <joint name="m1_flex3" range="-0.8 1.6" armature="0.003" frictionloss="0.005" axis="0 1 0" limited="true"/>
+                <joint name="m1_flex3" range="-0.8 1.6" armature="0.003" axis="0 1 0" limited="true"/>
                 <geom name="m1_flex3_geom" size="0.016 0.017 0.013" pos="0 0 0.013" type="box" contype="6" conaffinity="5" rgba="0.9 0.55 0.2 1" mass="0.045"/>
                 <site name="tip_m1" size="0.004" pos="0 0 0.026"/>
               </body>
@@ -41,19 +41,19 @@
           </body>
         </body>
         <body name="m6_slide_ii_carriage" pos="0 0.046 0.033">
-          <joint name="m6_slide_ii" type="slide" range="0 0.075" armature="46.875" frictionloss="0.625" axis="0 0 -1" limited="true"/>
+          <joint name="m6_slide_ii" type="slide" range="0 0.075" armature="46.875" axis="0 0 -1" limited="true"/>
           <geom name="m6_slide_ii_geom" size="0.012 0.006 0.01" type="box" contype="2" rgba="0.35 0.35 0.38 1" mass="0.02"/>
           <body name="m2_abd_link" pos="0 0.012 0">
-            <joint name="m2_abd" range="-0.5 1.7" armature="0.003" frictionloss="0.005" axis="1 0 0" limited="true"/>
+            <joint name="m2_abd" range="-0.5 1.7" armature="0.003" axis="1 0 0" limited="true"/>
             <geom name="m2_abd_geom" size="0.011 0.006" pos="0 0 -0.006" type="capsule" contype="2" rgba="0.25 0.55 0.9 1" mass="0.03"/>
             <body name="m2_flex1_link" pos="0 0 -0.012">
-              <joint name="m2_flex1" range="-2.6 2.6" armature="0.003" frictionloss="0.005" axis="0 -1 0" limited="true"/>
+              <joint name="m2_flex1" range="-2.6 2.6" armature="0.003" axis="0 -1 0" limited="true"/>
               <geom name="m2_flex1_geom" size="0.01 0.0225" pos="0 0 -0.0225" type="capsule" contype="2" rgba="0.25 0.55 0.9 1" mass="0.04"/>
               <body name="m2_flex2_link" pos="0 0 -0.045">
-                <joint name="m2_flex2" range="-0.3 2.2" armature="0.003" frictionloss="0.005" axis="0 -1 0" limited="true"/>
+                <joint name="m2_flex2" range="-0.3 2.2" armature="0.003" axis="0 -1 0" limited="true"/>
                 <geom name="m2_flex2_geom" size="0.009 0.02" pos="0 0 -0.02" type="capsule" contype="2" rgba="0.25 0.55 0.9 1" mass="0.035"/>
                 <body name="m2_flex3_link" pos="0 0 -0.04">
-                  <joint name="m2_flex3" range="-1.6 1.6" armature="0.003" frictionloss="0.005" axis="0 -1 0" limited="true"/>
+                  <joint name="m2_flex3" range="-1.6 1.6" armature="0.003" axis="0 -1 0" limited="true"/>
                   <geom name="m2_flex3_geom" size="0.009 0.014" pos="0 0 -0.014" type="capsule" contype="6" conaffinity="5" rgba="0.25 0.55 0.9 1" mass="0.025"/>
                   <site name="tip_m2" size="0.004" pos="0 0 -0.028"/>
                 </body>
@@ -62,19 +62,19 @@
           </body>
         </body>
         <body name="m6_slide_v_carriage" pos="0 -0.046 0.033">
-          <joint name="m6_slide_v" type="slide" range="0 0.075" armature="46.875" frictionloss="0.625" axis="0 0 -1" limited="true"/>
+          <joint name="m6_slide_v" type="slide" range="0 0.075" armature="46.875" axis="0 0 -1" limited="true"/>
           <geom name="m6_slide_v_geom" size="0.012 0.006 0.01" type="box" contype="2" rgba="0.35 0.35 0.38 1" mass="0.02"/>
           <body name="m5_abd_link" pos="0 -0.012 0">
-            <joint name="m5_abd" range="-1.7 0.5" armature="0.003" frictionloss="0.005" axis="1 0 0" limited="true"/>
+            <joint name="m5_abd" range="-1.7 0.5" armature="0.003" axis="1 0 0" limited="true"/>
             <geom name="m5_abd_geom" size="0.011 0.006" pos="0 0 -0.006" type="capsule" contype="2" rgba="0.55 0.45 0.9 1" mass="0.03"/>
             <body name="m5_flex1_link" pos="0 0 -0.012">
-              <joint name="m5_flex1" range="-2.6 2.6" armature="0.003" frictionloss="0.005" axis="0 -1 0" limited="true"/>
+              <joint name="m5_flex1" range="-2.6 2.6" armature="0.003" axis="0 -1 0" limited="true"/>
               <geom name="m5_flex1_geom" size="0.01 0.0225" pos="0 0 -0.0225" type="capsule" contype="2" rgba="0.55 0.45 0.9 1" mass="0.04"/>
               <body name="m5_flex2_link" pos="0 0 -0.045">
-                <joint name="m5_flex2" range="-0.3 2.2" armature="0.003" frictionloss="0.005" axis="0 -1 0" limited="true"/>
+                <joint name="m5_flex2" range="-0.3 2.2" armature="0.003" axis="0 -1 0" limited="true"/>
                 <geom name="m5_flex2_geom" size="0.009 0.02" pos="0 0 -0.02" type="capsule" contype="2" rgba="0.55 0.45 0.9 1" mass="0.035"/>
                 <body name="m5_flex3_link" pos="0 0 -0.04">
-                  <joint name="m5_flex3" range="-1.6 1.6" armature="0.003" frictionloss="0.005" axis="0 -1 0" limited="true"/>
+                  <joint name="m5_flex3" range="-1.6 1.6" armature="0.003" axis="0 -1 0" limited="true"/>
                   <geom name="m5_flex3_geom" size="0.009 0.014" pos="0 0 -0.014" type="capsule" contype="6" conaffinity="5" rgba="0.55 0.45 0.9 1" mass="0.025"/>
                   <site name="tip_m5" size="0.004" pos="0 0 -0.028"/>
                 </body>
@@ -83,25 +83,25 @@
           </body>
         </body>
         <body name="m7_yaw_link" pos="0 0 -0.045">
-          <joint name="m7_yaw" range="-1 1" armature="0.003" frictionloss="0.005" limited="true"/>
+          <joint name="m7_yaw" range="-1 1" armature="0.003" limited="true"/>
           <geom name="m7_yaw_geom" size="0.018 0.035 0.008" pos="0 0 -0.01" type="box" contype="2" rgba="0.6 0.6 0.62 1" mass="0.06"/>
           <body name="m3_abd_link" pos="0 0.022 -0.02">
-            <joint name="m3_abd" range="-0.5 0.8" armature="0.005" frictionloss="0.008" axis="1 0 0" limited="true"/>
+            <joint name="m3_abd" range="-0.5 0.8" armature="0.005" axis="1 0 0" limited="true"/>
             <geom name="m3_abd_geom" size="0.012 0.01" pos="0 0 -0.01" type="capsule" contype="2" rgba="0.3 0.75 0.4 1" mass="0.07"/>
             <body name="m3_flex1_link" pos="0 0 -0.02">
-              <joint name="m3_flex1" range="-1.5 2" armature="0.008" frictionloss="0.01" axis="0 -1 0" limited="true"/>
+              <joint name="m3_flex1" range="-1.5 2" armature="0.008" axis="0 -1 0" limited="true"/>
               <geom name="m3_flex1_geom" size="0.013 0.01" pos="0 0 -0.01" type="capsule" contype="2" rgba="0.3 0.75 0.4 1" mass="0.1"/>
               <body name="m3_twist_link" pos="0 0 -0.02">
-                <joint name="m3_twist" range="-0.8 0.8" armature="0.003" frictionloss="0.005" limited="true"/>
+                <joint name="m3_twist" range="-0.8 0.8" armature="0.003" limited="true"/>
                 <geom name="m3_twist_geom" size="0.012 0.02" pos="0 0 -0.02" type="capsule" contype="2" rgba="0.3 0.75 0.4 1" mass="0.09"/>
                 <body name="m3_flex2_link" pos="0 0 -0.04">
-                  <joint name="m3_flex2" range="-2.3 1.8" armature="0.005" frictionloss="0.008" axis="0 -1 0" limited="true"/>
+                  <joint name="m3_flex2" range="-2.3 1.8" armature="0.005" axis="0 -1 0" limited="true"/>
                   <geom name="m3_flex2_geom" size="0.011 0.0275" pos="0 0 -0.0275" type="capsule" contype="2" rgba="0.3 0.75 0.4 1" mass="0.08"/>
                   <body name="m3_flex3_link" pos="0 0 -0.055">
-                    <joint name="m3_flex3" range="-1.4 1.6" armature="0.008" frictionloss="0.01" axis="0 -1 0" limited="true"/>
+                    <joint name="m3_flex3" range="-1.4 1.6" armature="0.008" axis="0 -1 0" limited="true"/>
                     <geom name="m3_flex3_geom" size="0.012 0.006" pos="0 0 -0.006" type="capsule" contype="2" rgba="0.3 0.75 0.4 1" mass="0.09"/>
                     <body name="m3_roll_link" pos="0 0 -0.012">
-                      <joint name="m3_roll" range="-0.6 0.6" armature="0.003" frictionloss="0.005" axis="1 0 0" limited="true"/>
+                      <joint name="m3_roll" range="-0.6 0.6" armature="0.003" axis="1 0 0" limited="true"/>
                       <geom name="m3_roll_geom" size="0.024 0.014 0.0045" pos="0.006 0 -0.0145" type="box" contype="6" conaffinity="5" rgba="0.3 0.75 0.4 1" mass="0.055"/>
                       <site name="tip_m3" size="0.004" pos="0 0 -0.009"/>
                       <site name="imu_m3_tip" size="0.004" pos="0 0 -0.01"/>
@@ -112,22 +112,22 @@
             </body>
           </body>
           <body name="m4_abd_link" pos="0 -0.022 -0.02">
-            <joint name="m4_abd" range="-0.8 0.5" armature="0.005" frictionloss="0.008" axis="1 0 0" limited="true"/>
+            <joint name="m4_abd" range="-0.8 0.5" armature="0.005" axis="1 0 0" limited="true"/>
             <geom name="m4_abd_geom" size="0.012 0.01" pos="0 0 -0.01" type="capsule" contype="2" rgba="0.8 0.35 0.6 1" mass="0.07"/>
             <body name="m4_flex1_link" pos="0 0 -0.02">
-              <joint name="m4_flex1" range="-1.5 2" armature="0.008" frictionloss="0.01" axis="0 -1 0" limited="true"/>
+              <joint name="m4_flex1" range="-1.5 2" armature="0.008" axis="0 -1 0" limited="true"/>
               <geom name="m4_flex1_geom" size="0.013 0.01" pos="0 0 -0.01" type="capsule" contype="2" rgba="0.8 0.35 0.6 1" mass="0.1"/>
               <body name="m4_twist_link" pos="0 0 -0.02">
-                <joint name="m4_twist" range="-0.8 0.8" armature="0.003" frictionloss="0.005" limited="true"/>
+                <joint name="m4_twist" range="-0.8 0.8" armature="0.003" limited="true"/>
                 <geom name="m4_twist_geom" size="0.012 0.02" pos="0 0 -0.02" type="capsule" contype="2" rgba="0.8 0.35 0.6 1" mass="0.09"/>
                 <body name="m4_flex2_link" pos="0 0 -0.04">
-                  <joint name="m4_flex2" range="-2.3 1.8" armature="0.005" frictionloss="0.008" axis="0 -1 0" limited="true"/>
+                  <joint name="m4_flex2" range="-2.3 1.8" armature="0.005" axis="0 -1 0" limited="true"/>
                   <geom name="m4_flex2_geom" size="0.011 0.0275" pos="0 0 -0.0275" type="capsule" contype="2" rgba="0.8 0.35 0.6 1" mass="0.08"/>
                   <body name="m4_flex3_link" pos="0 0 -0.055">
-                    <joint name="m4_flex3" range="-1.4 1.6" armature="0.008" frictionloss="0.01" axis="0 -1 0" limited="true"/>
+                    <joint name="m4_flex3" range="-1.4 1.6" armature="0.008" axis="0 -1 0" limited="true"/>
                     <geom name="m4_flex3_geom" size="0.012 0.006" pos="0 0 -0.006" type="capsule" contype="2" rgba="0.8 0.35 0.6 1" mass="0.09"/>
                     <body name="m4_roll_link" pos="0 0 -0.012">
-                      <joint name="m4_roll" range="-0.6 0.6" armature="0.003" frictionloss="0.005" axis="1 0 0" limited="true"/>
+                      <joint name="m4_roll" range="-0.6 0.6" armature="0.003" axis="1 0 0" limited="true"/>
                       <geom name="m4_roll_geom" size="0.024 0.014 0.0045" pos="0.006 0 -0.0145" type="box" contype="6" conaffinity="5" rgba="0.8 0.35 0.6 1" mass="0.055"/>
                       <site name="tip_m4" size="0.004" pos="0 0 -0.009"/>
                       <site name="imu_m4_tip" size="0.004" pos="0 0 -0.01"/>
