@@ -1,0 +1,295 @@
+"""Read one MCAP episode into numpy arrays (see ``docs/recording_format.md``).
+
+The reader works on complete, truncated and damaged files alike: it keeps every message of
+every chunk whose CRC validates and reports the rest in :attr:`EpisodeReader.loss`. It then
+checks the episode strictly and raises :class:`~handroid_data.errors.RecordingError`, naming
+the file, topic and field, for: a non-MCAP file, a missing ``handroid`` metadata record, a
+canonical topic with a foreign schema, a missing required topic, joint names that disagree
+with the spec, NaN/inf values, and log times that do not increase.
+
+Arrays: times are int64 ns (MCAP log time); values float64 (points float32) in spec order;
+quaternions wxyz; positions m; angles rad.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from handroid_data import topics as tp
+from handroid_data.arm_spec import ARM_JOINT_NAMES
+from handroid_data.episode_metadata import EpisodeMetadata
+from handroid_data.errors import RecordingError
+from handroid_data.mcap_scan import ChannelRecord, LossReport, RawMessage, resolve_recording, scan_mcap
+from handroid_data.ros2_codec import Ros2Codec
+from handroid_data.spec import JOINT_NAMES
+
+DEFAULT_REQUIRED_TOPICS: tuple[str, ...] = (tp.JOINT_STATES, tp.JOINT_COMMANDS)
+
+
+@dataclass(frozen=True)
+class EpisodeMessage:
+    """One message: ``value`` maps field names to arrays (see the accessors), or is the event
+    dict for ``/episode/events``, or the raw bytes for a non-canonical topic."""
+
+    topic: str
+    t_ns: int
+    value: Any
+
+
+@dataclass
+class _Stream:
+    t_ns: np.ndarray
+    fields: dict[str, np.ndarray]
+    values: list[Any] | None = None  # events, or raw bytes of a non-canonical topic
+
+
+class EpisodeReader:
+    """Load and check ``path`` (``NAME.mcap``, or ``NAME.mcap.part`` if only that exists)."""
+
+    def __init__(
+        self, path: str | os.PathLike[str], required_topics: Iterable[str] = DEFAULT_REQUIRED_TOPICS
+    ) -> None:
+        self.path = resolve_recording(path)
+        scan = scan_mcap(self.path)
+        self.loss: LossReport = scan.loss
+        self.complete: bool = scan.loss.complete
+        self.profile, self.library = scan.profile, scan.library
+        record = scan.metadata.get(tp.METADATA_NAME)
+        if record is None:
+            raise RecordingError(
+                f"{self.path}: metadata record {tp.METADATA_NAME!r} missing; "
+                f"found records {sorted(scan.metadata)}"
+            )
+        self.episode_metadata = EpisodeMetadata.from_record(record, str(self.path))
+        self.metadata: dict[str, Any] = self.episode_metadata.to_dict()
+        self.extra_metadata = {k: v for k, v in scan.metadata.items() if k != tp.METADATA_NAME}
+        by_topic: dict[str, list[RawMessage]] = {}
+        channel_of: dict[str, ChannelRecord] = {}
+        for m in scan.messages:
+            ch = scan.channels[m.channel_id]
+            by_topic.setdefault(ch.topic, []).append(m)
+            channel_of.setdefault(ch.topic, ch)
+        missing = [t for t in required_topics if t not in by_topic]
+        if missing:
+            raise RecordingError(
+                f"{self.path}: required topics {missing} missing; found topics {sorted(by_topic)}"
+            )
+        self._codec = Ros2Codec()
+        self._streams: dict[str, _Stream] = {}
+        for topic, msgs in by_topic.items():
+            ch = channel_of[topic]
+            schema = scan.schemas.get(ch.schema_id)
+            self._streams[topic] = self._decode_topic(topic, ch, schema, msgs)
+        self.topics: dict[str, int] = {t: len(s.t_ns) for t, s in sorted(self._streams.items())}
+
+    # --- accessors ----------------------------------------------------------------------------
+
+    def joint_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(t_ns (T,), position (T,27), velocity (T,27), effort (T,27))``, spec order."""
+        f = self._get(tp.JOINT_STATES)
+        return f.t_ns, f.fields["position"], f.fields["velocity"], f.fields["effort"]
+
+    def joint_commands(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(t_ns (T,), position targets (T,27))``, spec order."""
+        f = self._get(tp.JOINT_COMMANDS)
+        return f.t_ns, f.fields["position"]
+
+    def arm_joint_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(t_ns, position (T,7), velocity (T,7), effort (T,7))`` in ``ARM_JOINT_NAMES`` order."""
+        f = self._get(tp.ARM_JOINT_STATES)
+        return f.t_ns, f.fields["position"], f.fields["velocity"], f.fields["effort"]
+
+    def arm_joint_commands(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(t_ns, position targets (T,7))``."""
+        f = self._get(tp.ARM_JOINT_COMMANDS)
+        return f.t_ns, f.fields["position"]
+
+    def poses(self, topic: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(t_ns, position (T,3) m, quat_wxyz (T,4))`` of ``/ee/pose``, ``/ee/target`` or
+        ``/object/pose``, in the frame of :meth:`frame_ids`."""
+        if topic not in tp.POSE_TOPICS:
+            raise RecordingError(
+                f"{self.path}: poses topic: expected one of {list(tp.POSE_TOPICS)}, got {topic!r}"
+            )
+        f = self._get(topic)
+        return f.t_ns, f.fields["position"], f.fields["quat_wxyz"]
+
+    def points(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(t_ns, points (T,N,3) float32 m)``, N = 512 canonically, robot base frame."""
+        f = self._get(tp.OBJECT_POINTS)
+        return f.t_ns, f.fields["points"]
+
+    def operator_hand(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(t_ns, keypoints (T,21,3) m in the wrist frame, wrist (T,4,4) in the operator
+        world frame, valid (T,) bool)``."""
+        f = self._get(tp.OPERATOR_HAND)
+        return f.t_ns, f.fields["keypoints"], f.fields["wrist"], f.fields["valid"]
+
+    def imu(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(t_ns, quat_wxyz (T,4), angular_velocity (T,3) rad/s, linear_acceleration (T,3)
+        m/s^2)`` of IMU ``name``, in the IMU's frame."""
+        f = self._get(tp.IMU_PREFIX + name)
+        return f.t_ns, f.fields["quat_wxyz"], f.fields["angular_velocity"], f.fields["linear_acceleration"]
+
+    def imu_names(self) -> list[str]:
+        return [t[len(tp.IMU_PREFIX) :] for t in self._streams if t.startswith(tp.IMU_PREFIX)]
+
+    def frame_ids(self, topic: str) -> np.ndarray:
+        """Header frame id of every message of a pose, point-cloud or IMU topic, (T,) str."""
+        f = self._get(topic)
+        if "frame_id" not in f.fields:
+            raise RecordingError(f"{self.path}: {topic}: messages of this topic carry no frame id")
+        return f.fields["frame_id"]
+
+    def events(self) -> list[dict[str, Any]]:
+        """The events in log-time order, each ``{"kind": ..., "t_ns": ..., **fields}``."""
+        if tp.EVENTS not in self._streams:
+            return []
+        return [dict(e) for e in self._get(tp.EVENTS).values or []]
+
+    def iter_messages(self) -> Iterator[EpisodeMessage]:
+        """Every message of every topic in log-time order (ties keep file order per topic)."""
+        entries: list[tuple[int, int, str, int]] = []
+        for rank, (topic, s) in enumerate(self._streams.items()):
+            entries += [(int(t), rank, topic, i) for i, t in enumerate(s.t_ns)]
+        entries.sort()
+        for t_ns, _, topic, i in entries:
+            s = self._streams[topic]
+            value = s.values[i] if s.values is not None else {k: v[i] for k, v in s.fields.items()}
+            yield EpisodeMessage(topic, t_ns, value)
+
+    def _get(self, topic: str) -> _Stream:
+        s = self._streams.get(topic)
+        if s is None:
+            raise RecordingError(
+                f"{self.path}: topic {topic!r} not in the recording; found {sorted(self._streams)}"
+            )
+        return s
+
+    # --- decoding and checks ------------------------------------------------------------------
+
+    def _decode_topic(self, topic: str, ch: ChannelRecord, schema: Any, msgs: list[RawMessage]) -> _Stream:
+        where = f"{self.path}: {topic}"
+        t_ns = np.array([m.log_time for m in msgs], np.int64)
+        expected = tp.schema_for_topic(topic)
+        if expected is not None:
+            found = (schema.name, schema.encoding) if schema else ("<none>", "")
+            if (
+                found != (expected.name, expected.encoding)
+                or ch.message_encoding != expected.message_encoding
+            ):
+                raise RecordingError(
+                    f"{where}: foreign schema; expected {expected.name} ({expected.encoding}, "
+                    f"{expected.message_encoding}), found {found[0]} ({found[1]}, {ch.message_encoding})"
+                )
+        strict = topic != tp.EVENTS
+        steps = np.diff(t_ns)
+        bad = np.flatnonzero(steps <= 0 if strict else steps < 0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            raise RecordingError(
+                f"{where}: non-monotonic time; expected log times "
+                f"{'increasing' if strict else 'non-decreasing'}, "
+                f"found {t_ns[i]} ns after {t_ns[i - 1]} ns at message {i}"
+            )
+        if expected is None:
+            return _Stream(t_ns, {}, [m.data for m in msgs])
+        if topic == tp.EVENTS:
+            return _Stream(
+                t_ns, {}, [self._decode_one(where, i, tp.decode_event, m.data) for i, m in enumerate(msgs)]
+            )
+        decode = self._codec.decoder(schema.name, schema.data.decode("utf-8", "replace"))
+        rows = [
+            self._decode_one(where, i, lambda d: _FIELDS[expected.name](decode(d)), m.data)
+            for i, m in enumerate(msgs)
+        ]
+        fields = self._stack(where, topic, rows, t_ns)
+        return _Stream(t_ns, fields)
+
+    @staticmethod
+    def _decode_one(where: str, i: int, fn: Any, data: bytes) -> Any:
+        try:
+            return fn(data)
+        except Exception as e:  # a decoder may raise anything on bad bytes
+            raise RecordingError(
+                f"{where}: message {i} cannot be decoded ({type(e).__name__}: {e})"
+            ) from None
+
+    def _stack(
+        self, where: str, topic: str, rows: list[dict[str, Any]], t_ns: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        if topic in (tp.JOINT_STATES, tp.JOINT_COMMANDS, tp.ARM_JOINT_STATES, tp.ARM_JOINT_COMMANDS):
+            names = ARM_JOINT_NAMES if topic.startswith("/arm/") else JOINT_NAMES
+            for i, r in enumerate(rows):
+                if tuple(r["name"]) != names:
+                    raise RecordingError(
+                        f"{where}: message {i}: joint names disagree with the spec; "
+                        f"expected {len(names)} names "
+                        f"{list(names)}, found {len(r['name'])} names {list(r['name'])}"
+                    )
+            keys = ("position",) if topic.endswith("commands") else ("position", "velocity", "effort")
+            shapes = {k: (len(names),) for k in keys}
+        elif topic in tp.POSE_TOPICS:
+            shapes = {"position": (3,), "quat_wxyz": (4,)}
+        elif topic == tp.OBJECT_POINTS:
+            shapes = {"points": rows[0]["points"].shape}
+        elif topic == tp.OPERATOR_HAND:
+            shapes = {"keypoints": (tp.KEYPOINT_COUNT, 3), "wrist": (4, 4), "valid": ()}
+        else:  # IMU
+            shapes = {"quat_wxyz": (4,), "angular_velocity": (3,), "linear_acceleration": (3,)}
+        out: dict[str, np.ndarray] = {}
+        for key, shape in shapes.items():
+            for i, r in enumerate(rows):
+                if np.shape(r[key]) != shape:
+                    raise RecordingError(
+                        f"{where}: message {i} {key}: expected shape {shape}, found {np.shape(r[key])}"
+                    )
+            arr = np.stack([r[key] for r in rows]) if rows else np.zeros((0, *shape))
+            if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+                i = int(np.argwhere(~np.isfinite(arr))[0][0])
+                raise RecordingError(
+                    f"{where}: message {i} (t = {t_ns[i]} ns) {key}: expected finite values, found NaN/inf"
+                )
+            out[key] = arr
+        if "frame_id" in rows[0]:
+            out["frame_id"] = np.array([r["frame_id"] for r in rows], dtype=str)
+        return out
+
+
+def _joint_fields(msg: Any) -> dict[str, Any]:
+    names, p, v, e = tp.decode_joint_state(msg)
+    return {"name": names, "position": p, "velocity": v, "effort": e}
+
+
+def _pose_fields(msg: Any) -> dict[str, Any]:
+    p, q, frame = tp.decode_pose(msg)
+    return {"position": p, "quat_wxyz": q, "frame_id": frame}
+
+
+def _points_fields(msg: Any) -> dict[str, Any]:
+    pts, frame = tp.decode_points(msg)
+    return {"points": pts, "frame_id": frame}
+
+
+def _hand_fields(msg: Any) -> dict[str, Any]:
+    kp, wrist, valid = tp.decode_operator_hand(msg)
+    return {"keypoints": kp, "wrist": wrist, "valid": np.bool_(valid)}
+
+
+def _imu_fields(msg: Any) -> dict[str, Any]:
+    q, w, a = tp.decode_imu(msg)
+    return {"quat_wxyz": q, "angular_velocity": w, "linear_acceleration": a, "frame_id": msg.header.frame_id}
+
+
+_FIELDS = {
+    tp.JOINT_STATE.name: _joint_fields,
+    tp.POSE_STAMPED.name: _pose_fields,
+    tp.POINT_CLOUD2.name: _points_fields,
+    tp.OPERATOR_HAND_SCHEMA.name: _hand_fields,
+    tp.IMU.name: _imu_fields,
+}
