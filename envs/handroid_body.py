@@ -36,7 +36,10 @@ IMU_SITES = {"torso": "imu_torso", "m3_tip": "imu_m3_tip", "m4_tip": "imu_m4_tip
 """IMU name -> site name: the mainboard IMU and the two fingertip IMUs that act as feet."""
 
 TIP_SITES = {"I": "tip_m1", "II": "tip_m2", "III": "tip_m3", "IV": "tip_m4", "V": "tip_m5"}
-"""Module -> site at the distal end of its digit (finger tip / foot sole / head top)."""
+"""Module -> site at the distal end of its digit: finger tip, head top, or (modules III and IV)
+the centre of the foot sole, with the foot's frame (z along the leg, up when standing)."""
+HIP_BODY = "m7_yaw_link"
+"""The hip link (module VII): the anchor body of reference motions."""
 
 _RGBA = {
     "I": (0.90, 0.55, 0.20, 1.0),
@@ -103,8 +106,12 @@ def _add_chain(
         _add_joint(body, spec, link.joint, link.axis)
         _add_geom(body, link, direction, _RGBA[module], f"{link.joint}_geom")
         if k == len(links) - 1:
-            extent = link.box[2] * 2 if link.box is not None else link.length
-            body.add_site(name=tip_site, pos=[0.0, 0.0, direction * extent], size=[0.004, 0, 0])
+            # The tip site sits at the centre of the distal face (the sole, for a foot).
+            if link.box is not None:
+                tip = np.array(link.box_offset) + np.array([0.0, 0.0, direction * 2 * link.box[2]])
+            else:
+                tip = np.array([0.0, 0.0, direction * link.length])
+            body.add_site(name=tip_site, pos=tip.tolist(), size=[0.004, 0, 0])
     return body
 
 

@@ -103,7 +103,7 @@
                     <body name="m3_roll_link" pos="0 0 -0.012">
                       <joint name="m3_roll" range="-0.6 0.6" armature="0.003" axis="1 0 0" limited="true"/>
                       <geom name="m3_roll_geom" size="0.024 0.014 0.0045" pos="0.006 0 -0.0145" type="box" contype="6" conaffinity="5" rgba="0.3 0.75 0.4 1" mass="0.055"/>
-                      <site name="tip_m3" size="0.004" pos="0 0 -0.009"/>
+                      <site name="tip_m3" size="0.004" pos="0.006 0 -0.019"/>
                       <site name="imu_m3_tip" size="0.004" pos="0 0 -0.01"/>
                     </body>
                   </body>
@@ -129,7 +129,7 @@
                     <body name="m4_roll_link" pos="0 0 -0.012">
                       <joint name="m4_roll" range="-0.6 0.6" armature="0.003" axis="1 0 0" limited="true"/>
                       <geom name="m4_roll_geom" size="0.024 0.014 0.0045" pos="0.006 0 -0.0145" type="box" contype="6" conaffinity="5" rgba="0.8 0.35 0.6 1" mass="0.055"/>
-                      <site name="tip_m4" size="0.004" pos="0 0 -0.009"/>
+                      <site name="tip_m4" size="0.004" pos="0.006 0 -0.019"/>
                       <site name="imu_m4_tip" size="0.004" pos="0 0 -0.01"/>
                     </body>
                   </body>
