@@ -30,6 +30,7 @@ from envs.handroid_body import (
     add_handroid_actuators,
     add_handroid_sensors,
 )
+from handroid_data.errors import HandroidError
 from handroid_data.spec import SPEC
 
 SCENES: tuple[str, ...] = ("humanoid", "hand_on_arm", "hand_fixed")
@@ -43,7 +44,7 @@ MOUNT_POS = (0.0, 0.0, FLANGE_PLATE + TORSO_HALF[0])
 MOUNT_MAT = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
 
 
-class SceneError(ValueError):
+class SceneError(HandroidError):
     """Raised for an unknown scene name."""
 
 

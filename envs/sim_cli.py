@@ -78,6 +78,8 @@ def rollout(scene: str, seconds: float, rate_hz: float = 50.0, writer=None) -> R
     torso = robot.model.body("handroid_torso").id
     errors, heights, tilts = [], [], []
     state = robot.read_state()
+    if writer is not None:
+        writer.log_event(state.time, "start", task=f"scripted {scene} demo motion")
     start = time.perf_counter()
     for _ in range(int(round(seconds / robot.control_dt))):
         targets = scripted_targets(scene, state.time)
@@ -89,6 +91,8 @@ def rollout(scene: str, seconds: float, rate_hz: float = 50.0, writer=None) -> R
         tilts.append(float(np.degrees(np.arccos(np.clip(robot.data.xmat[torso, 8], -1.0, 1.0)))))
         if writer is not None:
             _log(writer, state, targets, arm_targets)
+    if writer is not None:
+        writer.log_event(state.time, "end")
     return RolloutSummary(
         scene=scene,
         simulated_s=len(errors) * robot.control_dt,

@@ -19,6 +19,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "model": ("envs.model_cli", "show the robot spec and check the MuJoCo models"),
     "mcap": ("handroid_data.mcap_cli", "inspect and recover MCAP episode recordings"),
     "sim": ("envs.sim_cli", "run a short scripted rollout of a scene through the Robot interface"),
+    "record": ("recorders.record_cli", "record teleoperation episodes to MCAP"),
+    "convert": ("handroid_data.convert_cli", "convert MCAP episodes into a LeRobot v3 dataset"),
+    "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
 }
 
 
@@ -33,11 +36,15 @@ def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from handroid_data.errors import HandroidError
+
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(argv).parse_args(argv)
-    if not hasattr(args, "run"):
-        build_parser([args.command, "--help"]).parse_args([args.command, "--help"])
-    return int(args.run(args) or 0)
+    try:
+        return int(args.run(args) or 0)
+    except HandroidError as exc:
+        print(f"handroid {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -25,12 +25,14 @@ from enum import StrEnum
 from functools import cached_property
 from typing import Any
 
+from handroid_data.errors import HandroidError
+
 SPEC_VERSION = "1.0"
 SLIDE_TRAVEL = 0.075
 """Travel of the two rack-and-pinion slides between humanoid and hand positions (m)."""
 
 
-class SpecError(ValueError):
+class SpecError(HandroidError):
     """Raised when a name or value does not agree with the robot spec."""
 
 
