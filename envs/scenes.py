@@ -215,6 +215,16 @@ def _build_hand_on_arm() -> mujoco.MjSpec:
     return model
 
 
+def hand_kinematics_model() -> mujoco.MjModel:
+    """Handroid alone, rooted with its torso frame at the world origin (no floor, no servos).
+
+    For kinematics in the torso frame (retargeting, workspace queries): world = torso frame.
+    """
+    model = _base_spec("hand_kinematics")
+    add_handroid(model, model.worldbody, free=False)
+    return model.compile()
+
+
 def _mounted_torso_pose(compiled: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     """Free-joint qpos (xyz + wxyz) that puts the torso on the flange at ``qpos``'s arm pose."""
     data = mujoco.MjData(compiled)

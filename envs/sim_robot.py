@@ -15,9 +15,11 @@ from handroid_data.spec import SPEC
 class SimRobot(Robot):
     """Handroid in one of the scenes of :mod:`envs.scenes`.
 
-    ``control_hz`` sets the control period; each :meth:`step` runs ``control_dt / timestep``
-    physics steps in one ``mj_step`` call, the servos (MuJoCo ``dcmotor`` actuators) applying
-    the PD law with its speed-dependent limit at every physics step.
+    ``control_hz`` sets the control period ``control_dt = 1 / control_hz``; each :meth:`step`
+    runs the physics steps (one ``mj_step`` call) that bring simulated time to the next tick, so
+    over many ticks simulated time follows the rate exactly even when the period is not a
+    multiple of the physics step. The servos (MuJoCo ``dcmotor`` actuators) apply the PD law
+    with its speed-dependent limit at every physics step.
     """
 
     def __init__(
@@ -27,8 +29,8 @@ class SimRobot(Robot):
         self.model = model if model is not None else load_model(scene)
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.n_substeps = max(1, int(round(1.0 / (control_hz * m.opt.timestep))))
-        self.control_dt = self.n_substeps * m.opt.timestep
+        self.control_dt = 1.0 / control_hz
+        self.n_substeps = max(1, int(round(self.control_dt / m.opt.timestep)))  # typical, per tick
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
         self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in SPEC.joint_names])
         self._act = np.array([m.actuator(n).id for n in SPEC.joint_names])
@@ -60,6 +62,7 @@ class SimRobot(Robot):
         """Reset the scene to its ``home`` keyframe, then put Handroid at ``embodiment``'s
         default pose (instantly: this is a simulator reset, not a motion)."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("home").id)
+        self._ticks = 0
         if embodiment is not None:
             pose = np.array(SPEC.default_pose(embodiment))
             self.data.qpos[self._qadr] = pose
@@ -78,7 +81,9 @@ class SimRobot(Robot):
             self.data.ctrl[self._arm_act] = check_targets(arm_targets, len(ARM_JOINT_NAMES), "arm_targets")
 
     def step(self) -> RobotState:
-        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        self._ticks += 1
+        steps = int(round((self._ticks * self.control_dt - self.data.time) / self.model.opt.timestep))
+        mujoco.mj_step(self.model, self.data, nstep=max(1, steps))
         return self.read_state()
 
     def read_state(self) -> RobotState:

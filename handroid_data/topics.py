@@ -35,7 +35,16 @@ EVENTS = "/episode/events"
 POSE_TOPICS: tuple[str, ...] = (EE_POSE, EE_TARGET, OBJECT_POSE)
 SIM_IMU_NAMES: tuple[str, ...] = ("torso", "m3_tip", "m4_tip")
 """IMU names in the simulated robot; other names are allowed (``[a-z0-9_]+``)."""
-EVENT_KINDS: tuple[str, ...] = ("start", "end", "success", "embodiment_switch", "task")
+EVENT_KINDS: tuple[str, ...] = (
+    "start",
+    "end",
+    "success",
+    "embodiment_switch",
+    "task",
+    "engage",  # teleop: the operator took control of the arm
+    "tracking_lost",  # teleop: no fresh valid operator frame; the command is held (field "reason")
+    "tracking_resumed",
+)
 METADATA_NAME = "handroid"
 """Name of the MCAP metadata record that describes the episode."""
 RECOVERY_METADATA_NAME = "handroid_recovery"
