@@ -1,0 +1,119 @@
+"""``handroid gait``: plan ZMP walking references and play them open-loop.
+
+    handroid gait plan [--vx 0.1] [--vy 0] [--yaw-rate 0] [--duration 6] [--cycle 0.72]
+                       [--ratio 2] [--step-height 0.02] [--com-height H] [--fps 50]
+                       [--footsteps steps.json] --out ref.npz [--plot plot.png]
+    handroid gait play ref.npz --backend sim [--json result.json]
+
+``plan`` runs the planner (footsteps, ZMP preview control, swing feet) and the per-frame mink
+IK, writes the reference motion and prints its checks (ZMP margin, CoM error, stance slip).
+``play`` commands the reference's joint positions open-loop through the servo model and
+prints the distance walked, the time until a fall and the tracking errors.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from policies.gait.playback import BACKENDS
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="gait_command", metavar="ACTION", required=True)
+    plan = sub.add_parser(
+        "plan", help="plan a walking reference motion (.npz)", description="plan a walking reference"
+    )
+    plan.add_argument("--vx", type=float, default=0.1, help="forward velocity (m/s)")
+    plan.add_argument("--vy", type=float, default=0.0, help="lateral velocity, + = left (m/s)")
+    plan.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate, + = left (rad/s)")
+    plan.add_argument("--duration", type=float, default=6.0, help="plan length incl. standing phases (s)")
+    plan.add_argument("--cycle", type=float, default=0.72, help="gait cycle T_cyc (s)")
+    plan.add_argument("--ratio", type=float, default=2.0, help="single/double-support ratio rho")
+    plan.add_argument("--step-height", type=float, default=0.02, help="peak swing-foot height (m)")
+    plan.add_argument("--com-height", type=float, default=None, help="CoM height (m); default: the model's")
+    plan.add_argument("--fps", type=float, default=50.0, help="reference frame rate (1/s)")
+    plan.add_argument("--footsteps", type=Path, help="JSON footstep list instead of the velocity command")
+    plan.add_argument("--out", type=Path, required=True, help="reference motion to write (.npz)")
+    plan.add_argument("--plot", type=Path, help="also save the ZMP plot here (.png)")
+    plan.set_defaults(run=_plan)
+
+    play = sub.add_parser("play", help="play a reference open-loop", description="play a reference open-loop")
+    play.add_argument("reference", type=Path, help="reference motion (.npz)")
+    play.add_argument("--backend", choices=BACKENDS, default="sim", help="where to play it")
+    play.add_argument("--json", type=Path, help="also write the figures as JSON here")
+    play.set_defaults(run=_play)
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from envs.scenes import load_model
+    from policies.gait.footsteps import GaitTiming, footsteps_from_json
+    from policies.gait.gait_ik import reference_from_plan
+    from policies.gait.planner import GaitParameters, plan_gait
+    from policies.gait.plot import plot_zmp
+    from policies.gait.quality import plan_report
+
+    params = GaitParameters(
+        timing=GaitTiming(cycle=args.cycle, ratio=args.ratio),
+        step_height=args.step_height,
+        com_height=args.com_height,
+        fps=args.fps,
+    )
+    steps = footsteps_from_json(args.footsteps) if args.footsteps is not None else None
+    model = load_model("humanoid")
+    start = time.perf_counter()
+    plan = plan_gait(model, params, (args.vx, args.vy, args.yaw_rate), args.duration, footsteps=steps)
+    reference, ik = reference_from_plan(model, plan, progress=True)
+    elapsed = time.perf_counter() - start
+    report = plan_report(plan, ik, reference, model)
+    reference.save(args.out)
+    timing = params.timing
+    print(
+        f"T_ds {timing.double_support:.3f} s, T_ss {timing.single_support:.3f} s, "
+        f"{len(plan.schedule.steps)} steps, h_com {plan.com_height:.4f} m"
+    )
+    if args.plot is not None:
+        what = (
+            "footsteps " + str(args.footsteps)
+            if steps
+            else f"vx {args.vx} m/s, vy {args.vy} m/s, yaw {args.yaw_rate} rad/s"
+        )
+        plot_zmp(plan, args.plot, title=f"Handroid ZMP gait: {what}", ik_com=ik.com)
+        print(f"plot: {args.plot}")
+    print(f"wrote {args.out}: {report.line()} ({elapsed:.1f} s)")
+    return 0
+
+
+def _play(args: argparse.Namespace) -> int:
+    from handroid_data.reference_motion import ReferenceMotion
+    from policies.gait.playback import play_open_loop
+
+    reference = ReferenceMotion.load(args.reference)
+    result = play_open_loop(reference, backend=args.backend)
+    if args.json is not None:
+        _write_json(
+            args.json, {"reference": str(args.reference), "backend": args.backend, **result.to_dict()}
+        )
+    fall = "none" if result.time_to_fall is None else f"{result.time_to_fall:.2f} s"
+    print(
+        f"{args.reference} on {args.backend}: distance walked {result.distance:.3f} m "
+        f"(planned {result.planned_distance:.3f} m), time until fall {fall}, "
+        f"heading change {math.degrees(result.heading_change):.1f} deg "
+        f"(planned {math.degrees(result.planned_heading_change):.1f} deg), "
+        f"RMS joint error {result.joint_rms:.3f} rad (legs {result.leg_joint_rms:.3f} rad), "
+        f"RMS body-position error {result.body_pos_rms * 1e3:.1f} mm"
+    )
+    return 0
+
+
+def _write_json(path: Path, payload: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w") as f:
+        json.dump(payload, f, indent=2)
+    os.replace(tmp, path)
