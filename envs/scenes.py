@@ -14,6 +14,7 @@ Actuators are Handroid's 27 servos in spec order, then, in ``hand_on_arm``, the 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
@@ -42,6 +43,9 @@ FLANGE_WELD = "flange_weld"
 # (+x) points along the flange z axis, the fingers (-z of the torso) along flange -x.
 MOUNT_POS = (0.0, 0.0, FLANGE_PLATE + TORSO_HALF[0])
 MOUNT_MAT = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+SceneHook = Callable[[mujoco.MjSpec], None]
 
 
 class SceneError(HandroidError):
@@ -126,10 +130,12 @@ def _sole_height(compiled: mujoco.MjModel, qpos: np.ndarray) -> float:
     return float(lowest)
 
 
-def _build_humanoid() -> mujoco.MjSpec:
+def _build_humanoid(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     model = _base_spec("humanoid")
     _add_floor(model, 0.0)
     add_handroid(model, model.worldbody, pos=(0.0, 0.0, 0.3), free=True)
+    if add_objects is not None:
+        add_objects(model)
     add_handroid_actuators(model)
     add_handroid_sensors(model)
     compiled = model.compile()
@@ -139,7 +145,7 @@ def _build_humanoid() -> mujoco.MjSpec:
     return model
 
 
-def _build_hand_fixed() -> mujoco.MjSpec:
+def _build_hand_fixed(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     model = _base_spec("hand_fixed")
     _add_floor(model, 0.0)
     # Palm up: the torso's +x (palm normal) along world +z, the fingers along world +x.
@@ -155,6 +161,8 @@ def _build_hand_fixed() -> mujoco.MjSpec:
         conaffinity=0,
     )
     add_handroid(model, stand, pos=(0.0, 0.0, 0.0), quat=tuple(quat), free=False)
+    if add_objects is not None:
+        add_objects(model)
     add_handroid_actuators(model)
     add_handroid_sensors(model)
     compiled = model.compile()
@@ -163,7 +171,7 @@ def _build_hand_fixed() -> mujoco.MjSpec:
     return model
 
 
-def _build_hand_on_arm() -> mujoco.MjSpec:
+def _build_hand_on_arm(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     from envs.franka import add_franka, add_franka_actuators
     from handroid_data.arm_spec import ARM_HOME
 
@@ -191,6 +199,8 @@ def _build_hand_on_arm() -> mujoco.MjSpec:
         conaffinity=0,
     )
     add_handroid(model, model.worldbody, pos=(0.5, 0.0, 0.5), free=True)
+    if add_objects is not None:
+        add_objects(model)
     weld = model.add_equality(
         name=FLANGE_WELD,
         type=mujoco.mjtEq.mjEQ_WELD,
@@ -245,10 +255,14 @@ def _check_scene(scene: str) -> None:
         raise SceneError(f"unknown scene {scene!r}; expected one of {list(SCENES)}")
 
 
-def build_scene(scene: str) -> mujoco.MjSpec:
-    """Build a scene's model from the spec (slow-ish: compiles once to place the robot)."""
+def build_scene(scene: str, add_objects: SceneHook | None = None) -> mujoco.MjSpec:
+    """Build a scene's model from the spec (compiles once to place the robot).
+
+    ``add_objects(spec)`` may add bodies (task objects) before the ``home`` keyframe is made;
+    their free joints start at the poses they were added with.
+    """
     _check_scene(scene)
-    return _BUILDERS[scene]()
+    return _BUILDERS[scene](add_objects)
 
 
 def scene_path(scene: str) -> Path:
