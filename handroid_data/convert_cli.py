@@ -1,0 +1,65 @@
+"""``handroid convert``: MCAP episodes -> a LeRobot v3.0 dataset (``docs/dataset_format.md``).
+
+Exit status: 0 if every recording was converted, 3 if some were skipped (the dataset holds the
+rest), 1 if none could be converted (nothing is written), 2 for bad arguments or inputs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_ALL_CONVERTED = 0
+EXIT_NONE_CONVERTED = 1
+EXIT_SOME_SKIPPED = 3
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("inputs", nargs="+", metavar="INPUT", help="MCAP files or folders of them")
+    parser.add_argument("--out", required=True, metavar="ROOT", help="dataset folder (must not exist)")
+    parser.add_argument("--fps", type=int, default=30, help="frame rate of the dataset grid, Hz (30)")
+    parser.add_argument("--repo-id", default=None, help="dataset id USER/NAME (default local/<ROOT name>)")
+    parser.add_argument("--task", default=None, help="task text for every episode (default: recorded)")
+    parser.add_argument("--append", action="store_true", help="add the episodes to the existing dataset ROOT")
+    parser.add_argument(
+        "--max-gap-ms",
+        type=float,
+        default=100.0,
+        help="skip an episode whose required stream has a longer gap, ms (100)",
+    )
+    parser.add_argument("--push", action="store_true", help="upload the dataset to the Hugging Face Hub")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from handroid_data.convert import ConvertError, convert
+
+    if args.push and not args.repo_id:
+        raise ConvertError("--push: expected --repo-id USER/NAME (the Hub dataset to create or update)")
+    report = convert(
+        args.inputs,
+        args.out,
+        fps=args.fps,
+        repo_id=args.repo_id,
+        task=args.task,
+        append=args.append,
+        max_gap_ms=args.max_gap_ms,
+        progress=not args.no_progress,
+    )
+    print(report.summary())
+    if args.push and report.written:
+        push(args.repo_id, report.root)
+    if report.episodes == 0:
+        return EXIT_NONE_CONVERTED
+    return EXIT_SOME_SKIPPED if report.skipped else EXIT_ALL_CONVERTED
+
+
+def push(repo_id: str, root: Path) -> None:
+    """Upload the dataset at ``root`` to the Hub as ``repo_id`` with lerobot's ``push_to_hub``
+    (huggingface-hub; needs network and a token: ``hf auth login``)."""
+    from handroid_data.lerobot_compat import open_dataset
+
+    open_dataset(repo_id, root).push_to_hub()
+    print(f"pushed {root} to https://huggingface.co/datasets/{repo_id}", file=sys.stderr)
