@@ -16,6 +16,10 @@ EXIT_SOME_SKIPPED = 3
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "Exit status: 0 all converted, 3 some skipped, 1 none converted (nothing written), "
+        "2 bad arguments or inputs. Format: docs/dataset_format.md."
+    )
     parser.add_argument("inputs", nargs="+", metavar="INPUT", help="MCAP files or folders of them")
     parser.add_argument("--out", required=True, metavar="ROOT", help="dataset folder (must not exist)")
     parser.add_argument("--fps", type=int, default=30, help="frame rate of the dataset grid, Hz (30)")
