@@ -40,6 +40,7 @@ def _lerobot(root: Path, ds: WindowDataset):
     return open_dataset("local/ds", root, delta_timestamps=ds.delta_timestamps)
 
 
+@pytest.mark.slow  # about 10 s: LeRobotDataset serves some 20 windows/s here
 def test_equals_lerobot_on_200_random_indices(root: Path) -> None:
     ours = WindowDataset(root, n_obs=2, horizon=16)
     assert ours.delta_timestamps["action"] == [k / 30 for k in range(16)]
