@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("recorders.record_cli", "record teleoperation episodes to MCAP"),
     "convert": ("handroid_data.convert_cli", "convert MCAP episodes into a LeRobot v3 dataset"),
     "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
+    "keyframe": ("recorders.keyframe_cli", "author, play and export keyframe motions"),
 }
 
 
