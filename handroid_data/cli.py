@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "convert": ("handroid_data.convert_cli", "convert MCAP episodes into a LeRobot v3 dataset"),
     "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
     "keyframe": ("recorders.keyframe_cli", "author, play and export keyframe motions"),
+    "viz": ("handroid_data.viz_cli", "inspect an episode in Rerun"),
 }
 
 

@@ -1,0 +1,134 @@
+"""Body poses of the robot over an episode, by MuJoCo forward kinematics of the recorded joints.
+
+The scene follows the episode: embodiment ``humanoid`` -> ``humanoid``; ``hand`` with arm
+joints -> ``hand_on_arm``; ``hand`` without -> ``hand_fixed``. Recorded joints are written to
+the model's ``qpos`` by joint name (spec order -> ``jnt_qposadr``), everything else stays at the
+scene's ``home`` keyframe. Handroid's torso hangs on a free joint (``handroid_root``) in two
+scenes: on the arm it is placed at the flange pose times the fixed mount transform
+(``MOUNT_POS`` / ``MOUNT_QUAT``, what the flange weld holds it to); in the humanoid, whose
+recordings carry no base pose, it stays at its home pose. Poses are in the world frame (z up;
+on the arm, world = arm base = the recordings' ``base`` frame): positions m, quaternions wxyz.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from handroid_data.arm_spec import ARM_JOINT_NAMES
+from handroid_data.spec import JOINT_NAMES
+from handroid_data.viz.episode import VizError
+
+ROOT_JOINT = "handroid_root"
+FLANGE_BODY = "fr3_flange"
+
+
+def scene_for(embodiment: str, has_arm: bool) -> str:
+    """The scene whose model matches an episode's embodiment and streams."""
+    if embodiment == "humanoid":
+        return "humanoid"
+    if embodiment == "hand":
+        return "hand_on_arm" if has_arm else "hand_fixed"
+    raise VizError(f"embodiment: expected 'hand' or 'humanoid', got {embodiment!r}")
+
+
+def load_scene_model(scene: str) -> mujoco.MjModel:
+    """The scene's model. ``envs`` is imported here, not at module level: DESIGN §2 lets
+    ``handroid_data`` use mujoco for FK but never import ``envs`` when it is imported."""
+    from envs.scenes import load_model
+
+    return load_model(scene)
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of wxyz quaternions, broadcast over leading axes."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+@dataclass(frozen=True)
+class BodyPoses:
+    """World poses of every body at every frame: ``position (T, B, 3)`` m, ``quat_wxyz
+    (T, B, 4)``; ``moving[b]`` is false for bodies welded to the world (never move)."""
+
+    body_names: tuple[str, ...]
+    position: np.ndarray
+    quat_wxyz: np.ndarray
+    moving: np.ndarray
+
+
+class RobotKinematics:
+    """Forward kinematics of one scene's model for recorded joint trajectories."""
+
+    def __init__(self, scene: str, model: mujoco.MjModel | None = None) -> None:
+        self.scene = scene
+        self.model = model if model is not None else load_scene_model(scene)
+        m = self.model
+        self._home = m.key("home").qpos.copy() if m.nkey else m.qpos0.copy()
+        self._hand_adr = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
+        self.has_arm = all(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) >= 0 for n in ARM_JOINT_NAMES)
+        self._arm_adr = (
+            np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES]) if self.has_arm else None
+        )
+        root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)
+        self._root_adr = int(m.jnt_qposadr[root]) if root >= 0 else None
+        self.body_names = tuple(m.body(b).name for b in range(m.nbody))
+
+    def qpos(self, joints: np.ndarray, arm: np.ndarray | None = None) -> np.ndarray:
+        """``(T, nq)`` from Handroid joints ``(T, 27)`` and arm joints ``(T, 7)`` (same frames),
+        with the torso mounted on the flange when the scene has an arm."""
+        joints = np.asarray(joints, np.float64)
+        if joints.ndim != 2 or joints.shape[1] != len(JOINT_NAMES):
+            raise VizError(f"joints: expected shape (T, {len(JOINT_NAMES)}), got {joints.shape}")
+        q = np.tile(self._home, (len(joints), 1))
+        q[:, self._hand_adr] = joints
+        if self._arm_adr is not None:
+            if arm is None or np.shape(arm) != (len(joints), len(ARM_JOINT_NAMES)):
+                raise VizError(
+                    f"{self.scene}: arm joints: expected shape ({len(joints)}, {len(ARM_JOINT_NAMES)}), "
+                    f"got {None if arm is None else np.shape(arm)}"
+                )
+            q[:, self._arm_adr] = arm
+            self._mount_torso(q)
+        return q
+
+    def _mount_torso(self, q: np.ndarray) -> None:
+        """Set the free joint so the torso sits at flange pose * mount transform."""
+        from envs.scenes import MOUNT_POS, MOUNT_QUAT  # lazily, as in load_scene_model
+
+        m, d = self.model, mujoco.MjData(self.model)
+        flange = m.body(FLANGE_BODY).id
+        pos, rot = np.empty((len(q), 3)), np.empty((len(q), 3, 3))
+        quat = np.empty((len(q), 4))
+        for k in range(len(q)):
+            d.qpos[:] = q[k]
+            mujoco.mj_kinematics(m, d)
+            pos[k], rot[k], quat[k] = d.xpos[flange], d.xmat[flange].reshape(3, 3), d.xquat[flange]
+        assert self._root_adr is not None
+        a = self._root_adr
+        q[:, a : a + 3] = pos + rot @ np.asarray(MOUNT_POS)
+        q[:, a + 3 : a + 7] = quat_mul(quat, np.asarray(MOUNT_QUAT))
+
+    def body_poses(self, joints: np.ndarray, arm: np.ndarray | None = None) -> BodyPoses:
+        """World poses of all bodies for each frame of ``joints`` (and ``arm``)."""
+        q = self.qpos(joints, arm)
+        m, d = self.model, mujoco.MjData(self.model)
+        pos = np.empty((len(q), m.nbody, 3))
+        quat = np.empty((len(q), m.nbody, 4))
+        for k in range(len(q)):
+            d.qpos[:] = q[k]
+            mujoco.mj_kinematics(m, d)
+            pos[k], quat[k] = d.xpos, d.xquat
+        moving = np.asarray(m.body_weldid) != 0
+        return BodyPoses(self.body_names, pos, quat, moving)
