@@ -145,8 +145,16 @@ def _build_humanoid(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     return model
 
 
+def _manipulation_contacts(model: mujoco.MjSpec) -> None:
+    """Elliptic friction cones and impratio 10 for scenes where the hand holds objects: with
+    MuJoCo's default pyramidal cones held objects creep out of a grasp (soft contacts)."""
+    model.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    model.option.impratio = 10.0
+
+
 def _build_hand_fixed(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     model = _base_spec("hand_fixed")
+    _manipulation_contacts(model)
     _add_floor(model, 0.0)
     # Palm up: the torso's +x (palm normal) along world +z, the fingers along world +x.
     quat = _mat2quat(np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]))
@@ -176,6 +184,7 @@ def _build_hand_on_arm(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     from handroid_data.arm_spec import ARM_HOME
 
     model = _base_spec("hand_on_arm")
+    _manipulation_contacts(model)
     _add_floor(model, -0.75)
     table = model.worldbody.add_body(name="table", pos=[0.35, 0.0, -0.02])
     table.add_geom(

@@ -21,6 +21,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("envs.sim_cli", "run a short scripted rollout of a scene through the Robot interface"),
     "record": ("recorders.record_cli", "record teleoperation episodes to MCAP"),
     "convert": ("handroid_data.convert_cli", "convert MCAP episodes into a LeRobot v3 dataset"),
+    "collect": ("recorders.collect_cli", "record scripted task demonstrations as a LeRobot dataset"),
+    "eval": ("policies.eval_cli", "evaluate controllers in simulation (per-object success tables)"),
     "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
     "keyframe": ("recorders.keyframe_cli", "author, play and export keyframe motions"),
     "viz": ("handroid_data.viz_cli", "inspect an episode in Rerun"),

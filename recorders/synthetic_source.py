@@ -23,7 +23,7 @@ PALM_DOWN = np.column_stack([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
 
 @dataclass(frozen=True)
 class OperatorCommand:
-    hand: HandPose
+    hand: HandPose | np.ndarray  # a hand pose, or the 21 keypoints (21, 3) themselves (m, wrist frame)
     wrist: np.ndarray  # (4, 4) wrist pose in the operator world, m
 
 
@@ -84,7 +84,10 @@ class SyntheticOperator(HandSource):
         if self.duration is not None:
             t = min(t, self.duration)
         command = self.script(t)
-        keypoints = hand_keypoints(command.hand, self.side)
+        hand = command.hand
+        keypoints = (
+            hand_keypoints(hand, self.side) if isinstance(hand, HandPose) else np.array(hand, dtype=float)
+        )
         if self.noise > 0:
             keypoints = keypoints + self._rng.normal(0.0, self.noise, keypoints.shape)
         return OperatorFrame(float(t), keypoints, command.wrist, True)

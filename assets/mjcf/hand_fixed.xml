@@ -1,7 +1,7 @@
 <mujoco model="handroid_hand_fixed">
   <compiler angle="radian"/>
 
-  <option integrator="implicitfast"/>
+  <option impratio="10" integrator="implicitfast" cone="elliptic"/>
 
   <size nkey="1"/>
 

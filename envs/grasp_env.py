@@ -1,0 +1,103 @@
+"""``Handroid/Grasp-v0``: grasp one of the ten objects with the hand on the Franka arm.
+
+Observation (dict): ``state`` (34,) = the arm's 7 joints then Handroid's 27 (rad / m, spec
+order); ``point_cloud`` (512, 3) float32, surface points of the object in the arm base frame;
+``object_pose`` (7,) and ``ee_pose`` (7,) = position (m) + quaternion (wxyz) in the base frame.
+Action (34,): joint position targets in the same layout as ``state``. Control at ``control_hz``
+(30 Hz). Reward 1 on success (the object held >= 10 cm above its rest for 2 s), which
+terminates the episode; ``max_seconds`` truncates it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from envs.grasp_task import (
+    N_POINTS,
+    ObjectCloud,
+    SuccessMonitor,
+    flange_pose,
+    object_pose,
+    place_object,
+    placement,
+    task_model,
+)
+from envs.objects import OBJECTS, get_object
+from envs.sim_robot import SimRobot
+from handroid_data.arm_spec import ARM_JOINTS
+from handroid_data.spec import SPEC
+
+ACTION_LOWER = np.array([j.lower for j in ARM_JOINTS] + [j.lower for j in SPEC.joints])
+ACTION_UPPER = np.array([j.upper for j in ARM_JOINTS] + [j.upper for j in SPEC.joints])
+
+
+class GraspEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        objects: list[str] | None = None,
+        control_hz: float = 30.0,
+        max_seconds: float = 12.0,
+        stage: str = "eval",
+    ):
+        self.objects = [get_object(k).key for k in (objects or list(OBJECTS))]
+        self.control_hz, self.max_steps, self.stage = control_hz, int(round(max_seconds * control_hz)), stage
+        box = gym.spaces.Box
+        self.observation_space = gym.spaces.Dict(
+            {
+                "state": box(
+                    ACTION_LOWER.astype(np.float32), ACTION_UPPER.astype(np.float32), dtype=np.float32
+                ),
+                "point_cloud": box(-2.0, 2.0, shape=(N_POINTS, 3), dtype=np.float32),
+                "object_pose": box(-2.0, 2.0, shape=(7,), dtype=np.float32),
+                "ee_pose": box(-2.0, 2.0, shape=(7,), dtype=np.float32),
+            }
+        )
+        self.action_space = box(
+            ACTION_LOWER.astype(np.float32), ACTION_UPPER.astype(np.float32), dtype=np.float32
+        )
+        self.robot: SimRobot | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        key = options.get("object") or self.objects[int(self.np_random.integers(len(self.objects)))]
+        # The placement: trial ``options["trial"]`` of the stage, else one drawn from the env's RNG.
+        trial = int(options["trial"]) if "trial" in options else int(self.np_random.integers(2**31))
+        self.placement = placement(key, self.stage, int(options.get("seed", 0)), trial)
+        self.robot = SimRobot("hand_on_arm", control_hz=self.control_hz, model=task_model(key))
+        place_object(self.robot.model, self.robot.data, self.placement)
+        self.cloud = ObjectCloud(get_object(key), self.placement.cloud_seed)
+        self.monitor = SuccessMonitor(object_pose(self.robot.model, self.robot.data)[0][2])
+        self._steps = 0
+        return self._observation(), {"object": key, "placement": self.placement}
+
+    def step(self, action: np.ndarray):
+        action = np.clip(np.asarray(action, dtype=np.float64), ACTION_LOWER, ACTION_UPPER)
+        self.robot.command(action[7:], action[:7])
+        state = self.robot.step()
+        self._steps += 1
+        success = self.monitor.update(state.time, object_pose(self.robot.model, self.robot.data)[0][2])
+        info = {"success": success, "max_lift": self.monitor.max_lift, "object": self.placement.key}
+        return (
+            self._observation(),
+            float(success),
+            success,
+            self._steps >= self.max_steps and not success,
+            info,
+        )
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        state = self.robot.read_state()
+        pos, quat = object_pose(self.robot.model, self.robot.data)
+        ee_pos, ee_quat = flange_pose(self.robot.model, self.robot.data)
+        return {
+            "state": np.concatenate([state.arm_position, state.position]).astype(np.float32),
+            "point_cloud": self.cloud.at(pos, quat),
+            "object_pose": np.concatenate([pos, quat]).astype(np.float32),
+            "ee_pose": np.concatenate([ee_pos, ee_quat]).astype(np.float32),
+        }

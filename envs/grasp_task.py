@@ -1,0 +1,111 @@
+"""The grasp task of the paper's learning experiment, shared by the gym env, the scripted
+demonstrations and the evaluation harness.
+
+Frames: the arm base frame is the world frame (origin at the arm base on the table top, z up).
+An object rests at ``(x, y)`` with yaw ``yaw`` drawn from :data:`WORKSPACE`; success is the
+object lifted at least ``LIFT_HEIGHT`` above its resting height and held there ``HOLD_SECONDS``.
+Object poses come from seeds split by stage (collection, evaluation), so evaluation poses are
+never the poses demonstrated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import mujoco
+import numpy as np
+
+from envs.objects import OBJECTS, GraspObject, get_object
+from envs.scenes import build_scene
+
+LIFT_HEIGHT = 0.10  # m above the resting height
+HOLD_SECONDS = 2.0  # s held at that height
+N_POINTS = 512
+WORKSPACE = {"x": (0.46, 0.54), "y": (-0.06, 0.06), "yaw": (-np.pi / 6, np.pi / 6)}
+"""Object placement ranges: x, y (m, arm base frame) and yaw (rad)."""
+STAGES = {"collect": 0, "eval": 1}
+
+
+@dataclass(frozen=True)
+class ObjectPlacement:
+    key: str
+    x: float  # m
+    y: float  # m
+    yaw: float  # rad
+    cloud_seed: int
+
+    @property
+    def quat(self) -> np.ndarray:
+        return np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
+
+
+def placement(key: str, stage: str, seed: int, trial: int) -> ObjectPlacement:
+    """The object pose of trial ``trial`` of ``stage`` ("collect" or "eval") under ``seed``.
+
+    Seeds are ``SeedSequence([stage, seed, object index, trial])``: the stage term keeps the
+    evaluation poses apart from every collection pose.
+    """
+    index = list(OBJECTS).index(get_object(key).key)
+    rng = np.random.default_rng(np.random.SeedSequence([STAGES[stage], seed, index, trial]))
+    x, y, yaw = (float(rng.uniform(*WORKSPACE[k])) for k in ("x", "y", "yaw"))
+    return ObjectPlacement(key, x, y, yaw, int(rng.integers(2**31)))
+
+
+@cache
+def task_model(key: str) -> mujoco.MjModel:
+    """The ``hand_on_arm`` scene with the object (compiled once per object)."""
+    obj = get_object(key)
+    return build_scene("hand_on_arm", lambda spec: obj.add_to(spec, pos=(0.5, 0.0, 0.0))).compile()
+
+
+def place_object(model: mujoco.MjModel, data: mujoco.MjData, where: ObjectPlacement) -> None:
+    """Put the object at rest at ``where`` (on the table, zero velocity)."""
+    adr = model.jnt_qposadr[model.joint("object_root").id]
+    data.qpos[adr : adr + 7] = [where.x, where.y, 0.0005, *where.quat]
+    data.qvel[model.jnt_dofadr[model.joint("object_root").id] :][:6] = 0.0
+    mujoco.mj_forward(model, data)
+
+
+def object_pose(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    """Object position (m) and orientation (wxyz) in the base frame."""
+    body = model.body("object").id
+    return data.xpos[body].copy(), data.xquat[body].copy()
+
+
+def flange_pose(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    """Flange position (m) and orientation (wxyz) in the base frame."""
+    body = model.body("fr3_flange").id
+    return data.xpos[body].copy(), data.xquat[body].copy()
+
+
+class ObjectCloud:
+    """The object's 512 surface points (object frame), moved by its pose into the base frame."""
+
+    def __init__(self, obj: GraspObject, seed: int):
+        self.points = obj.sample_points(N_POINTS, seed=seed).astype(np.float64)
+
+    def at(self, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        return (self.points @ rot.reshape(3, 3).T + pos).astype(np.float32)
+
+
+class SuccessMonitor:
+    """Success = the object's height above rest >= LIFT_HEIGHT continuously for HOLD_SECONDS."""
+
+    def __init__(self, rest_z: float):
+        self.rest_z = rest_z
+        self._since: float | None = None
+        self.success = False
+        self.max_lift = 0.0
+
+    def update(self, t: float, z: float) -> bool:
+        lift = z - self.rest_z
+        self.max_lift = max(self.max_lift, lift)
+        if lift >= LIFT_HEIGHT:
+            self._since = t if self._since is None else self._since
+            self.success = self.success or t - self._since >= HOLD_SECONDS - 1e-9
+        else:
+            self._since = None
+        return self.success

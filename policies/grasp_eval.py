@@ -1,0 +1,121 @@
+"""Evaluation of grasp controllers on held-out object poses, with the paper's Table 1 beside.
+
+Trials use the ``eval`` placements of :func:`envs.grasp_task.placement` (disjoint from every
+collection pose), run in parallel worker processes, and produce ``results.json``,
+``results.md`` (Table 1 layout: one column per object) and ``results.png`` (bars of this run
+next to the paper's real-robot numbers) in the output folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from envs.objects import OBJECTS
+from handroid_data.errors import HandroidError
+
+POLICIES = ("scripted",)
+"""Controllers that can be evaluated. Trained policies join when the grasp policy lands."""
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    policy: str
+    seed: int
+    counts: dict[str, tuple[int, int]]  # object key -> (successes, trials)
+
+    @property
+    def average(self) -> float:
+        wins = sum(s for s, _ in self.counts.values())
+        return wins / max(1, sum(n for _, n in self.counts.values()))
+
+    def to_dict(self) -> dict:
+        return {
+            "policy": self.policy,
+            "seed": self.seed,
+            "objects": {k: {"success": s, "trials": n} for k, (s, n) in self.counts.items()},
+            "average": round(self.average, 4),
+        }
+
+
+def evaluate(
+    policy: str, objects: list[str], trials: int, seed: int, out: Path, workers: int = 2, record: bool = False
+) -> EvalResult:
+    """Run ``trials`` per object and write the result files into ``out``."""
+    if policy not in POLICIES:
+        raise HandroidError(
+            f"--policy: expected one of {list(POLICIES)} (trained grasp policies are not available "
+            f"yet), got {policy!r}"
+        )
+    from recorders.grasp_demos import run_trials
+
+    out.mkdir(parents=True, exist_ok=True)
+    episodes = out / "episodes"
+    if record:
+        episodes.mkdir(exist_ok=True)
+    jobs = [(k, "eval", seed, t, str(episodes) if record else None) for k in objects for t in range(trials)]
+    tally: dict[str, list[bool]] = defaultdict(list)
+    for r in run_trials(jobs, workers):
+        tally[r.key].append(r.success)
+    result = EvalResult(policy, seed, {k: (sum(tally[k]), len(tally[k])) for k in objects})
+    write_results(result, out)
+    return result
+
+
+def write_results(result: EvalResult, out: Path) -> None:
+    _atomic(out / "results.json", json.dumps(result.to_dict(), indent=2))
+    _atomic(out / "results.md", results_table(result))
+    plot_results(result, out / "results.png")
+
+
+def results_table(result: EvalResult) -> str:
+    keys = list(result.counts)
+    names = [OBJECTS[k].name for k in keys]
+    ours = [f"{s}/{n}" for s, n in result.counts.values()]
+    paper = [f"{OBJECTS[k].paper_success}/10" for k in keys]
+    lines = [
+        f"Grasping success on held-out object poses (policy `{result.policy}`, seed {result.seed}); "
+        f"average {100 * result.average:.0f} %.",
+        "",
+        "| | " + " | ".join(f"**{n}**" for n in names) + " | average |",
+        "| --- | " + " | ".join("---" for _ in names) + " | --- |",
+        "| this run (sim) | " + " | ".join(ours) + f" | {100 * result.average:.0f} % |",
+        "| paper (real robot) | " + " | ".join(paper) + " | 72 % |",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def plot_results(result: EvalResult, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = list(result.counts)
+    ours = [s / max(1, n) for s, n in result.counts.values()]
+    paper = [OBJECTS[k].paper_success / 10 for k in keys]
+    x = np.arange(len(keys))
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    ax.bar(x - 0.2, ours, 0.4, label=f"{result.policy} (simulation)", color="tab:blue")
+    ax.bar(x + 0.2, paper, 0.4, label="paper, diffusion policy (real robot)", color="tab:gray")
+    ax.set_xticks(x, [OBJECTS[k].name for k in keys], rotation=20)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("success rate")
+    ax.set_title(f"Grasp success per object: average {100 * result.average:.0f} % (paper 72 %)")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def _atomic(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)

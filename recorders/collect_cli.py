@@ -1,0 +1,54 @@
+"""``handroid collect grasp``: scripted teleop demonstrations of the grasp task, as a dataset."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import defaultdict
+from pathlib import Path
+
+from envs.objects import OBJECTS
+
+
+def object_list(text: str | None) -> list[str]:
+    """Comma-separated object keys (default: all ten), validated against the object table."""
+    from envs.objects import get_object
+
+    return [get_object(k.strip()).key for k in text.split(",")] if text else list(OBJECTS)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="collect_command", metavar="TASK", required=True)
+    p = sub.add_parser(
+        "grasp", help="record scripted grasp demonstrations and convert them to a LeRobot dataset"
+    )
+    p.add_argument("--per-object", type=int, default=10, help="episodes per object")
+    p.add_argument("--objects", default=None, help=f"comma-separated, default all: {','.join(OBJECTS)}")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2, help="parallel recording processes")
+    p.add_argument("--out", type=Path, required=True, help="folder: episodes/ (MCAP) and dataset/ (LeRobot)")
+    p.set_defaults(run=_collect)
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from handroid_data.convert import convert
+    from recorders.grasp_demos import run_trials
+
+    keys = object_list(args.objects)
+    episodes = args.out / "episodes"
+    episodes.mkdir(parents=True, exist_ok=True)
+    jobs = [(k, "collect", args.seed, t, str(episodes)) for k in keys for t in range(args.per_object)]
+    start = time.perf_counter()
+    results = run_trials(jobs, args.workers)
+    by_object: dict[str, list[bool]] = defaultdict(list)
+    for r in results:
+        by_object[r.key].append(r.success)
+    for key in keys:
+        wins = by_object[key]
+        print(f"{key:<10} scripted success {sum(wins)}/{len(wins)}")
+    total = sum(sum(v) for v in by_object.values())
+    seconds = time.perf_counter() - start
+    print(f"recorded {len(results)} episodes ({total} successful) in {seconds:.0f} s -> {episodes}")
+    report = convert([episodes], args.out / "dataset", fps=30, repo_id="local/handroid_grasp", progress=False)
+    print(report.summary())
+    return 0 if not report.skipped else 3

@@ -1,0 +1,193 @@
+"""The scripted grasp operator: per-object grasp strategies, played as operator hand frames.
+
+A strategy is planned in the robot's terms (flange poses and hand joint poses over time:
+approach, pre-shape, close, lift, hold) and then expressed the way a person at a headset would
+produce it: hand keypoints that the retargeter maps back onto that hand pose
+(:meth:`Retargeter.keypoints_from_robot`) and wrist poses whose motion relative to the engage
+pose is the flange motion (the inverse of :class:`~recorders.wrist_mapping.WristMapper`). The
+frames then go through the same teleop loop, retargeting, IK and recorder as a live operator,
+with small seeded human-like variation in timing, placement and closure.
+
+Grasp (``side``): the palm faces the object horizontally from the robot's side, the fingers
+(stacked vertically) point across the object and wrap around it as the MCP and PIP joints
+close; the object is pressed against the palm and lifted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import mujoco
+import numpy as np
+
+from envs.grasp_task import ObjectPlacement
+from envs.objects import get_object
+from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
+from handroid_data.arm_spec import ARM_HOME
+from handroid_data.spec import SPEC
+from recorders.retargeting import Retargeter
+from recorders.synthetic_source import OperatorCommand, SyntheticOperator
+
+
+@dataclass(frozen=True)
+class GraspStrategy:
+    height: float = 0.06  # m, palm centre above the table at the grasp
+    lateral: float = 0.07  # m, object centre from the palm centre along the fingers
+    clearance: float = 0.0  # m, palm face to object surface at the grasp
+    leg_flex: tuple[float, float] = (1.3, 1.0)  # middle/ring: MCP, PIP flexion when closed (rad)
+    arm_flex: tuple[float, float] = (0.9, 1.0)  # index/little: MCP, PIP flexion when closed (rad)
+    thumb_flex: float = 0.3  # rad, each thumb joint
+    lift: float = 0.20  # m
+    face_aligned: bool = False  # approach along the object's yaw (boxes) or radially (round)
+
+
+STRATEGIES: dict[str, GraspStrategy] = {
+    "apple": GraspStrategy(height=0.04, lateral=0.05),
+    "band_aid": GraspStrategy(height=0.06, face_aligned=True),
+    "canister": GraspStrategy(),
+    "chip_tube": GraspStrategy(),
+    "cocoa_box": GraspStrategy(face_aligned=True),
+    "earphone": GraspStrategy(height=0.06, face_aligned=True),
+    "glove_box": GraspStrategy(face_aligned=True),
+    "sheep": GraspStrategy(height=0.05),
+    "sprayer": GraspStrategy(),
+    "wd40": GraspStrategy(),
+}
+
+# Phase durations (s): turn the wrist to face the object from behind and above it, descend,
+# move in, close, lift, hold.
+PHASES = (("approach", 2.0), ("descend", 0.8), ("advance", 1.0), ("close", 1.0), ("lift", 1.5), ("hold", 3.0))
+DURATION = sum(d for _, d in PHASES)
+
+
+def hand_pose(s: GraspStrategy, closure: float) -> np.ndarray:
+    """Handroid joint targets (27,) for ``closure`` in [0, 1] of the strategy's closed hand."""
+    q = np.array(SPEC.default_pose("hand"))
+    values = {
+        "m3_flex1": s.leg_flex[0], "m4_flex1": s.leg_flex[0],
+        "m3_flex2": s.leg_flex[1], "m4_flex2": s.leg_flex[1],
+        "m2_flex1": s.arm_flex[0], "m5_flex1": s.arm_flex[0],
+        "m2_flex2": s.arm_flex[1], "m5_flex2": s.arm_flex[1],
+        "m1_flex1": s.thumb_flex, "m1_flex2": s.thumb_flex, "m1_flex3": s.thumb_flex,
+    }  # fmt: skip
+    for name, closed in values.items():
+        k = SPEC.index(name)
+        q[k] = q[k] + closure * (closed - q[k])
+    for d in ("m2", "m3", "m4", "m5"):  # distal flexion follows the middle joint, as the retargeter couples
+        q[SPEC.index(f"{d}_flex3")] = 0.8 * q[SPEC.index(f"{d}_flex2")]
+    return q
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class GraspScript:
+    """Robot-space plan of one grasp, and its operator frames (a ``SyntheticOperator`` script)."""
+
+    def __init__(
+        self,
+        where: ObjectPlacement,
+        strategy: GraspStrategy | None = None,
+        seed: int = 0,
+        retargeter: Retargeter | None = None,
+    ):
+        rng = np.random.default_rng(seed)
+        s = strategy or STRATEGIES[where.key]
+        # Human-like variation: a few millimetres of placement, a little closure, +-8 % timing.
+        s = replace(
+            s,
+            height=s.height + rng.normal(0, 0.003),
+            lateral=s.lateral + rng.normal(0, 0.004),
+            leg_flex=tuple(v + rng.normal(0, 0.03) for v in s.leg_flex),
+            arm_flex=tuple(v + rng.normal(0, 0.03) for v in s.arm_flex),
+        )
+        self.strategy = s
+        self.tempo = float(np.clip(rng.normal(1.0, 0.04), 0.92, 1.08))
+        self.retargeter = retargeter or Retargeter()
+        obj = get_object(where.key)
+        psi = where.yaw if s.face_aligned else float(np.arctan2(where.y, where.x))
+        # Torso axes: x (palm normal) toward the object, z (toward the thumb) to the left, y down.
+        self.torso_rot = _rot_z(psi) @ np.column_stack([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+        depth = _extent(obj.surface().vertices, where, self.torso_rot[:, 0])
+        normal, along = self.torso_rot[:, 0], self.torso_rot[:, 2]
+        grasp = (
+            np.array([where.x, where.y, s.height])
+            - normal * (TORSO_HALF[0] + depth + s.clearance)
+            + along * s.lateral
+        )
+        self.waypoints = {
+            "approach": grasp - 0.12 * normal + [0, 0, 0.05],
+            "descend": grasp - 0.12 * normal,
+            "advance": grasp,
+            "close": grasp,
+            "lift": grasp + [0, 0, s.lift],
+            "hold": grasp + [0, 0, s.lift],
+        }
+        self.flange_rot = self.torso_rot @ MOUNT_MAT.T
+        self._home_flange = _home_flange()
+        self._wrist0 = np.eye(4)
+
+    def flange_target(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Flange position (m), rotation (3, 3) and hand closure at time ``t`` (s)."""
+        t = t / self.tempo
+        p_prev, r_prev = self._home_flange
+        elapsed = 0.0
+        for name, dur in PHASES:
+            p = self.waypoints[name] - self.flange_rot @ np.array(MOUNT_POS)
+            if t <= elapsed + dur:
+                a = 0.5 - 0.5 * np.cos(np.pi * (t - elapsed) / dur)  # smooth start and stop
+                rot = _slerp(r_prev, self.flange_rot, a) if name == "approach" else self.flange_rot
+                return p_prev + a * (p - p_prev), rot, _closure(name, a)
+            p_prev, r_prev, elapsed = p, self.flange_rot, elapsed + dur
+        return p_prev, self.flange_rot, 1.0
+
+    def __call__(self, t: float) -> OperatorCommand:
+        pos, rot, closure = self.flange_target(t)
+        home_pos, home_rot = self._home_flange
+        wrist = np.eye(4)  # the operator's wrist moves as the flange should (R_bo = identity)
+        wrist[:3, :3] = rot @ home_rot.T @ self._wrist0[:3, :3]
+        wrist[:3, 3] = self._wrist0[:3, 3] + pos - home_pos
+        keypoints = self.retargeter.keypoints_from_robot(hand_pose(self.strategy, closure))
+        return OperatorCommand(hand=keypoints, wrist=wrist)
+
+
+def grasp_operator(
+    where: ObjectPlacement, seed: int = 0, strategy: GraspStrategy | None = None
+) -> SyntheticOperator:
+    """A hand source that performs the grasp of ``where`` (ends after the hold)."""
+    script = GraspScript(where, strategy, seed)
+    return SyntheticOperator(script, rate=60.0, duration=DURATION * script.tempo, noise=0.0005, seed=seed)
+
+
+def _closure(phase: str, a: float) -> float:
+    return {"close": a, "lift": 1.0, "hold": 1.0}.get(phase, 0.0)
+
+
+def _extent(vertices: np.ndarray, where: ObjectPlacement, direction: np.ndarray) -> float:
+    """How far (m) the object reaches from its centre toward -direction (the palm side)."""
+    rot = _rot_z(where.yaw)
+    return float(np.max(-(vertices @ rot.T) @ direction))
+
+
+def _home_flange() -> tuple[np.ndarray, np.ndarray]:
+    from envs.arm_ik import ArmIK
+
+    pos, quat = ArmIK().flange_pose(np.array(ARM_HOME))
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    return pos, rot.reshape(3, 3)
+
+
+def _slerp(r0: np.ndarray, r1: np.ndarray, a: float) -> np.ndarray:
+    q0, q1, q = np.zeros(4), np.zeros(4), np.zeros(4)
+    mujoco.mju_mat2Quat(q0, r0.reshape(9))
+    mujoco.mju_mat2Quat(q1, r1.reshape(9))
+    if q0 @ q1 < 0:
+        q1 = -q1
+    omega = np.arccos(np.clip(q0 @ q1, -1.0, 1.0))
+    q = q0 if omega < 1e-9 else (np.sin((1 - a) * omega) * q0 + np.sin(a * omega) * q1) / np.sin(omega)
+    out = np.zeros(9)
+    mujoco.mju_quat2Mat(out, q / np.linalg.norm(q))
+    return out.reshape(3, 3)
