@@ -8,9 +8,13 @@ pose is the flange motion (the inverse of :class:`~recorders.wrist_mapping.Wrist
 frames then go through the same teleop loop, retargeting, IK and recorder as a live operator,
 with small seeded human-like variation in timing, placement and closure.
 
-Grasp (``side``): the palm faces the object horizontally from the robot's side, the fingers
-(stacked vertically) point across the object and wrap around it as the MCP and PIP joints
-close; the object is pressed against the palm and lifted.
+Grasps:
+* ``side``: the palm faces the object horizontally from the robot's side, the fingers (stacked
+  vertically) point across the object and wrap around it as the MCP and PIP joints close; the
+  object is pressed against the palm and lifted (bottles, cans, tubes, round fruit).
+* ``top``: the palm comes down onto the object; the fingers close down over the far side and
+  the thumb (Handroid's head module, at the other end of the palm) down over the near side,
+  squeezing the object between them along ``squeeze`` (boxes and flat items).
 """
 
 from __future__ import annotations
@@ -36,20 +40,35 @@ class GraspStrategy:
     clearance: float = 0.0  # m, palm face to object surface at the grasp
     leg_flex: tuple[float, float] = (1.3, 1.0)  # middle/ring: MCP, PIP flexion when closed (rad)
     arm_flex: tuple[float, float] = (0.9, 1.0)  # index/little: MCP, PIP flexion when closed (rad)
-    thumb_flex: float = 0.3  # rad, each thumb joint
+    thumb_flex: tuple[float, float, float] = (0.3, 0.3, 0.3)  # rad, the thumb's three flexions
     lift: float = 0.20  # m
     face_aligned: bool = False  # approach along the object's yaw (boxes) or radially (round)
+    approach: str = "side"  # "side" or "top" (module docstring)
+    squeeze: float = 0.0  # top: squeeze axis, rad from the object's x axis
 
 
 STRATEGIES: dict[str, GraspStrategy] = {
     "apple": GraspStrategy(height=0.04, lateral=0.05),
+    # Flat items: no strategy found yet that lifts them (the fingers meet the table first);
+    # the side grasp is tried on them and fails (see the results table). Glove box: too wide
+    # for the span between the thumb and the fingers; the side grasp fails on it too.
     "band_aid": GraspStrategy(height=0.06, face_aligned=True),
     "canister": GraspStrategy(),
     "chip_tube": GraspStrategy(),
-    "cocoa_box": GraspStrategy(face_aligned=True),
+    "cocoa_box": GraspStrategy(
+        approach="top", lateral=0.0175, leg_flex=(1.8, 0.9), arm_flex=(1.2, 0.3), thumb_flex=(1.5, 0.6, 0.3)
+    ),
     "earphone": GraspStrategy(height=0.06, face_aligned=True),
     "glove_box": GraspStrategy(face_aligned=True),
-    "sheep": GraspStrategy(height=0.05),
+    "sheep": GraspStrategy(
+        approach="top",
+        squeeze=np.pi / 2,
+        lateral=0.0175,
+        lift=0.25,
+        leg_flex=(2.0, 1.2),
+        arm_flex=(1.8, 0.8),
+        thumb_flex=(1.6, 0.8, 0.4),
+    ),
     "sprayer": GraspStrategy(),
     "wd40": GraspStrategy(),
 }
@@ -68,7 +87,7 @@ def hand_pose(s: GraspStrategy, closure: float) -> np.ndarray:
         "m3_flex2": s.leg_flex[1], "m4_flex2": s.leg_flex[1],
         "m2_flex1": s.arm_flex[0], "m5_flex1": s.arm_flex[0],
         "m2_flex2": s.arm_flex[1], "m5_flex2": s.arm_flex[1],
-        "m1_flex1": s.thumb_flex, "m1_flex2": s.thumb_flex, "m1_flex3": s.thumb_flex,
+        "m1_flex1": s.thumb_flex[0], "m1_flex2": s.thumb_flex[1], "m1_flex3": s.thumb_flex[2],
     }  # fmt: skip
     for name, closed in values.items():
         k = SPEC.index(name)
@@ -107,16 +126,22 @@ class GraspScript:
         self.tempo = float(np.clip(rng.normal(1.0, 0.04), 0.92, 1.08))
         self.retargeter = retargeter or Retargeter()
         obj = get_object(where.key)
+        if s.approach == "top":
+            self._plan_top(where, obj, s)
+        else:
+            self._plan_side(where, obj, s)
+        self.flange_rot = self.torso_rot @ MOUNT_MAT.T
+        self._home_flange = _home_flange()
+        self._wrist0 = np.eye(4)
+
+    def _plan_side(self, where: ObjectPlacement, obj, s: GraspStrategy) -> None:
         psi = where.yaw if s.face_aligned else float(np.arctan2(where.y, where.x))
         # Torso axes: x (palm normal) toward the object, z (toward the thumb) to the left, y down.
         self.torso_rot = _rot_z(psi) @ np.column_stack([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
-        depth = _extent(obj.surface().vertices, where, self.torso_rot[:, 0])
         normal, along = self.torso_rot[:, 0], self.torso_rot[:, 2]
-        grasp = (
-            np.array([where.x, where.y, s.height])
-            - normal * (TORSO_HALF[0] + depth + s.clearance)
-            + along * s.lateral
-        )
+        depth = _extent(obj.surface().vertices, where, normal)
+        grasp = np.array([where.x, where.y, s.height]) - normal * (TORSO_HALF[0] + depth + s.clearance)
+        grasp = grasp + along * s.lateral
         self.waypoints = {
             "approach": grasp - 0.12 * normal + [0, 0, 0.05],
             "descend": grasp - 0.12 * normal,
@@ -125,9 +150,26 @@ class GraspScript:
             "lift": grasp + [0, 0, s.lift],
             "hold": grasp + [0, 0, s.lift],
         }
-        self.flange_rot = self.torso_rot @ MOUNT_MAT.T
-        self._home_flange = _home_flange()
-        self._wrist0 = np.eye(4)
+
+    def _plan_top(self, where: ObjectPlacement, obj, s: GraspStrategy) -> None:
+        psi = where.yaw + s.squeeze
+        psi = float(np.arctan2(np.sin(psi), np.cos(psi)))
+        psi = (
+            psi - np.pi if psi > np.pi / 2 else psi + np.pi if psi < -np.pi / 2 else psi
+        )  # thumb toward the base
+        # Torso axes: x (palm normal) down, z (toward the thumb) toward the base along the squeeze axis.
+        self.torso_rot = _rot_z(psi) @ np.column_stack([[0.0, 0, -1.0], [0, -1.0, 0], [-1.0, 0, 0]])
+        along = self.torso_rot[:, 2]
+        top = obj.height
+        grasp = np.array([where.x, where.y, top + TORSO_HALF[0] + s.clearance]) + along * s.lateral
+        self.waypoints = {
+            "approach": grasp + [0, 0, 0.12],
+            "descend": grasp + [0, 0, 0.04],
+            "advance": grasp,
+            "close": grasp,
+            "lift": grasp + [0, 0, s.lift],
+            "hold": grasp + [0, 0, s.lift],
+        }
 
     def flange_target(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Flange position (m), rotation (3, 3) and hand closure at time ``t`` (s)."""
