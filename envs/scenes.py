@@ -31,6 +31,7 @@ from envs.handroid_body import (
     add_handroid_actuators,
     add_handroid_sensors,
 )
+from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.spec import SPEC
 
@@ -304,8 +305,7 @@ def export_scenes(directory: Path | None = None) -> list[Path]:
     paths = []
     for scene in SCENES:
         path = directory / f"{scene}.xml"
-        tmp = path.with_suffix(".xml.tmp")
-        tmp.write_text(build_scene(scene).to_xml())
-        tmp.replace(path)
+        with atomic_output(path, "w") as f:
+            f.write(build_scene(scene).to_xml())
         paths.append(path)
     return paths

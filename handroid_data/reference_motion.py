@@ -27,8 +27,6 @@ vector divided by the time between them: a world-frame angular velocity.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +34,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
+from handroid_data.rotations import quat_conj, quat_mul, rotation_vector
 from handroid_data.spec import SPEC
 
 FIELDS: tuple[str, ...] = (
@@ -128,14 +128,8 @@ class ReferenceMotion:
             "body_ang_vel": self.body_ang_vel,
             "anchor_body": np.asarray(self.anchor_body, dtype=str),
         }
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_output(path, "wb") as f:
+            np.savez(f, **arrays)
         return path
 
     @classmethod
@@ -256,35 +250,6 @@ def finite_difference(x: np.ndarray, dt: float) -> np.ndarray:
     inside, first-order one-sided differences at both ends."""
     x = np.asarray(x, dtype=float)
     return np.gradient(x, dt, axis=0, edge_order=1)
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of wxyz quaternions, shapes (..., 4)."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def rotation_vector(q: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, rad) of unit wxyz quaternions (..., 4); angle in [0, pi]."""
-    q = np.where(q[..., :1] < 0.0, -q, q)
-    vec = q[..., 1:]
-    sin_half = np.linalg.norm(vec, axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(sin_half, q[..., :1])
-    scale = np.where(sin_half > 1e-12, angle / np.maximum(sin_half, 1e-12), 2.0)
-    return vec * scale
 
 
 def angular_velocity(quat: np.ndarray, dt: float) -> np.ndarray:

@@ -9,7 +9,6 @@ next to the paper's real-robot numbers) in the output folder.
 from __future__ import annotations
 
 import json
-import os
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from envs.objects import OBJECTS
+from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 
 POLICIES = ("scripted",)
@@ -109,13 +109,11 @@ def plot_results(result: EvalResult, path: Path) -> None:
     ax.set_title(f"Grasp success per object: average {100 * result.average:.0f} % (paper 72 %)")
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_output(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=110)
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def _atomic(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    with atomic_output(path, "w") as f:
+        f.write(text)

@@ -33,13 +33,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.spec import SPEC
 
@@ -123,16 +123,8 @@ class KeyframeMotion:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the motion as JSON atomically (a temporary file, then a rename)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write(_to_json(self.to_dict()))
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_output(path, "w") as f:
+            f.write(_to_json(self.to_dict()))
         return path
 
     @classmethod

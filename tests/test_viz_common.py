@@ -157,8 +157,8 @@ class Rrd:
 
 
 def test_quaternion_order_at_the_boundary() -> None:
+    from handroid_data.rotations import quat_mul
     from handroid_data.viz.episode_log import xyzw
-    from handroid_data.viz.kinematics import quat_mul
 
     wxyz = np.array([[0.9, 0.1, -0.2, 0.3]])
     assert xyzw(wxyz).tolist() == [[0.1, -0.2, 0.3, 0.9]]

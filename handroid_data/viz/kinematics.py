@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from handroid_data.arm_spec import ARM_JOINT_NAMES
+from handroid_data.rotations import quat_mul
 from handroid_data.spec import JOINT_NAMES
 from handroid_data.viz.episode import VizError
 
@@ -40,21 +41,6 @@ def load_scene_model(scene: str) -> mujoco.MjModel:
     from envs.scenes import load_model
 
     return load_model(scene)
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of wxyz quaternions, broadcast over leading axes."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
 
 
 @dataclass(frozen=True)
