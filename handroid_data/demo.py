@@ -1,10 +1,11 @@
-"""``handroid demo``: the toolkit end to end on embedded defaults (simulation, a scripted
+"""``handroid demo``: the toolkit end to end on embedded defaults (simulation, the scripted
 operator, local folders, no network).
 
-Each stage is the CLI command a user would type, run in-process and echoed, so the demo is
-also a tour of the commands: model checks; a scripted teleop demonstration recorded to MCAP;
-its conversion to a LeRobot dataset and a training-window load; a walking reference planned
-and played open-loop. Imports of the other packages happen inside the stages.
+Each stage is the CLI command a user would type, run in-process and echoed, so the demo is also
+a tour of the commands: model checks; scripted teleop grasp demonstrations recorded to MCAP and
+converted to a LeRobot dataset (and its training windows loaded); an evaluation on held-out
+poses with the results table and plot; Rerun recordings of one demonstration and one rollout; a
+walking reference planned and played open-loop.
 """
 
 from __future__ import annotations
@@ -14,94 +15,76 @@ import tempfile
 import time
 from pathlib import Path
 
+QUICK_OBJECTS = "wd40,chip_tube,sprayer"
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, help="output folder (default: a new temporary folder)")
-    parser.add_argument("--quick", action="store_true", help="shorter episodes (about a minute in all)")
+    parser.add_argument("--quick", action="store_true", help=f"3 objects ({QUICK_OBJECTS}), fewer episodes")
     parser.set_defaults(run=_run)
 
 
-def _stage(title: str, argv: list[str]) -> int:
+def _stage(title: str, argv: list[str]) -> bool:
     from handroid_data.cli import main
 
     print(f"\n== {title}\n$ handroid {' '.join(argv)}", flush=True)
-    return main(argv)
+    return main(argv) == 0
 
 
 def _run(args: argparse.Namespace) -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="handroid_demo_"))
     out.mkdir(parents=True, exist_ok=True)
-    seconds = "4" if args.quick else "10"
+    objects = ["--objects", QUICK_OBJECTS] if args.quick else []
+    per_object, trials = ("2", "2") if args.quick else ("5", "5")
+    grasp, evaluation, gait = out / "grasp", out / "eval", out / "gait"
     start = time.perf_counter()
-    failures = 0
-    failures += _stage("1. the robot: spec vs MuJoCo models", ["model", "check"]) != 0
-    demos = out / "demos"
-    failures += (
+    ok = [_stage("1. the robot: spec vs MuJoCo models", ["model", "check"])]
+    ok.append(
         _stage(
-            "2. a teleop demonstration (scripted operator -> retargeting + arm IK -> sim robot -> MCAP)",
-            [
-                "record",
-                "teleop",
-                "--source",
-                "synthetic:open_close",
-                "--fast",
-                "--seconds",
-                seconds,
-                "--task",
-                "open and close the hand",
-                "--out",
-                str(demos),
-            ],
+            "2. scripted teleop demonstrations (operator frames -> retargeting + arm IK -> sim robot -> MCAP)"
+            " -> LeRobot dataset",
+            ["collect", "grasp", "--per-object", per_object, *objects, "--seed", "0", "--out", str(grasp)],
         )
-        != 0
     )
-    dataset = out / "dataset"
-    failures += (
+    if ok[-1]:
+        _show_windows(grasp / "dataset")
+    ok.append(
         _stage(
-            "3. MCAP -> LeRobot v3 dataset",
-            [
-                "convert",
-                str(demos),
-                "--out",
-                str(dataset),
-                "--fps",
-                "30",
-                "--repo-id",
-                "local/handroid_demo",
-                "--no-progress",
-            ],
+            "3. evaluation on held-out object poses (Table 1 format), every rollout recorded",
+            ["eval", "grasp", "--policy", "scripted", "--trials", trials, *objects, "--seed", "1", "--record",
+             "--out", str(evaluation)],
         )
-        != 0
-    )
-    _show_windows(dataset)
-    gait = out / "gait"
+    )  # fmt: skip
+    demo_episode = next(iter(sorted((grasp / "episodes").glob("*.mcap"))), None)
+    rollout = next(iter(sorted((evaluation / "episodes").glob("*.mcap"))), None)
+    for name, episode in (("demonstration", demo_episode), ("rollout", rollout)):
+        if episode is not None:
+            ok.append(
+                _stage(
+                    f"4. Rerun recording of one {name}",
+                    ["viz", str(episode), "--save", str(out / f"{name}.rrd")],
+                )
+            )
     gait.mkdir(exist_ok=True)
-    failures += (
+    ok.append(
         _stage(
-            "4. a ZMP walking reference, planned with mink IK",
-            [
-                "gait",
-                "plan",
-                "--duration",
-                "3" if args.quick else "6",
-                "--out",
-                str(gait / "walk.npz"),
-                "--plot",
-                str(gait / "walk.png"),
-            ],
+            "5. a ZMP walking reference, planned with mink IK",
+            ["gait", "plan", "--duration", "3" if args.quick else "6", "--out", str(gait / "walk.npz"),
+             "--plot", str(gait / "walk.png")],
         )
-        != 0
+    )  # fmt: skip
+    ok.append(
+        _stage("6. ... played open-loop (the tracking baseline)", ["gait", "play", str(gait / "walk.npz")])
     )
-    failures += (
-        _stage("5. ... played open-loop (the tracking baseline)", ["gait", "play", str(gait / "walk.npz")])
-        != 0
-    )
-    episode = next(demos.glob("*.mcap"), None)
-    print(f"\n== done in {time.perf_counter() - start:.0f} s, {failures} stage(s) failed. Outputs in {out}:")
-    print(f"  episode:   {episode}        (handroid mcap info {episode})")
-    print(f"  dataset:   {dataset}        (LeRobotDataset('local/handroid_demo', root='{dataset}'))")
-    print(f"  reference: {gait / 'walk.npz'}  plot: {gait / 'walk.png'}")
-    return 0 if failures == 0 else 1
+    failed = ok.count(False)
+    print(f"\n== done in {time.perf_counter() - start:.0f} s, {failed} stage(s) failed. Outputs in {out}:")
+    print(f"  demonstrations: {grasp / 'episodes'}   (handroid mcap info {demo_episode})")
+    dataset = grasp / "dataset"
+    print(f"  dataset:        {dataset}   (LeRobotDataset('local/handroid_grasp', root='{dataset}'))")
+    print(f"  results:        {evaluation / 'results.md'}, results.json, results.png")
+    print(f"  Rerun:          rerun {out / 'demonstration.rrd'}   and   rerun {out / 'rollout.rrd'}")
+    print(f"  gait:           {gait / 'walk.npz'}, {gait / 'walk.png'}")
+    return 0 if failed == 0 else 1
 
 
 def _show_windows(root: Path) -> None:

@@ -1,8 +1,12 @@
-"""``handroid demo --quick`` runs end to end and leaves outputs that open."""
+"""``handroid demo --quick`` runs end to end and leaves outputs that open in lerobot and Rerun."""
+
+import json
 
 import pytest
+from test_viz_common import Rrd
 
 from handroid_data.cli import main
+from handroid_data.demo import QUICK_OBJECTS
 from handroid_data.episode_reader import EpisodeReader
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.window_loader import WindowDataset
@@ -12,9 +16,17 @@ from handroid_data.window_loader import WindowDataset
 def test_demo_quick(tmp_path, capsys):
     assert main(["demo", "--quick", "--out", str(tmp_path)]) == 0
     assert "0 stage(s) failed" in capsys.readouterr().out
-    (episode,) = (tmp_path / "demos").glob("*.mcap")
-    assert EpisodeReader(episode).complete
-    windows = WindowDataset(tmp_path / "dataset", n_obs=2, horizon=16)
-    assert len(windows) > 100 and windows[0]["observation.state"].shape == (2, 34)
+    episodes = sorted((tmp_path / "grasp" / "episodes").glob("*.mcap"))
+    assert len(episodes) == 6 and EpisodeReader(episodes[0]).complete
+    from handroid_data.lerobot_compat import LeRobotDataset
+
+    dataset = LeRobotDataset("local/handroid_grasp", root=tmp_path / "grasp" / "dataset")
+    assert dataset.num_episodes == 6
+    windows = WindowDataset(tmp_path / "grasp" / "dataset", n_obs=2, horizon=16)
+    assert windows[0]["observation.point_cloud"].shape == (2, 512, 3)
+    results = json.loads((tmp_path / "eval" / "results.json").read_text())
+    assert set(results["objects"]) == set(QUICK_OBJECTS.split(","))
+    for name in ("demonstration", "rollout"):
+        rrd = Rrd.read(tmp_path / f"{name}.rrd")
+        assert rrd.n_recordings == 1 and any(e.startswith("/world/robot") for e in rrd.entities)
     assert ReferenceMotion.load(tmp_path / "gait" / "walk.npz").joint_pos.shape[1] == 27
-    assert (tmp_path / "gait" / "walk.png").stat().st_size > 10_000
