@@ -48,7 +48,7 @@ class GraspStrategy:
 
 
 STRATEGIES: dict[str, GraspStrategy] = {
-    "apple": GraspStrategy(height=0.04, lateral=0.05),
+    "apple": GraspStrategy(height=0.045, lateral=0.05, leg_flex=(1.4, 1.1)),
     # Flat items: no strategy found yet that lifts them (the fingers meet the table first);
     # the side grasp is tried on them and fails (see the results table). Glove box: too wide
     # for the span between the thumb and the fingers; the side grasp fails on it too.
@@ -63,7 +63,7 @@ STRATEGIES: dict[str, GraspStrategy] = {
     "sheep": GraspStrategy(
         approach="top",
         squeeze=np.pi / 2,
-        lateral=0.0175,
+        lateral=0.025,
         lift=0.25,
         leg_flex=(2.0, 1.2),
         arm_flex=(1.8, 0.8),
