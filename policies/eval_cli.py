@@ -11,7 +11,15 @@ from envs.objects import OBJECTS
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="eval_command", metavar="TASK", required=True)
     p = sub.add_parser("grasp", help="per-object success on held-out poses, in the paper's Table 1 format")
-    p.add_argument("--policy", required=True, help="'scripted' (the scripted teleop operator)")
+    p.add_argument(
+        "--policy", required=True, help="'scripted' (the scripted teleop operator) or a checkpoint folder"
+    )
+    p.add_argument(
+        "--mode",
+        choices=["ensemble", "receding", "both"],
+        default="both",
+        help="deployment of a trained policy's action chunks (both: one result folder each)",
+    )
     p.add_argument("--trials", type=int, default=10, help="trials per object")
     p.add_argument("--objects", default=None, help=f"comma-separated, default all: {','.join(OBJECTS)}")
     p.add_argument("--seed", type=int, default=0)
@@ -25,9 +33,16 @@ def _eval(args: argparse.Namespace) -> int:
     from policies.grasp_eval import evaluate
     from recorders.collect_cli import object_list
 
-    evaluate(
-        args.policy, object_list(args.objects), args.trials, args.seed, args.out, args.workers, args.record
-    )
-    print((args.out / "results.md").read_text())
-    print(f"wrote {args.out / 'results.json'}, {args.out / 'results.md'}, {args.out / 'results.png'}")
+    objects = object_list(args.objects)
+    if args.policy == "scripted":
+        runs = [(None, args.out)]
+    else:
+        modes = ["ensemble", "receding"] if args.mode == "both" else [args.mode]
+        runs = [(m, args.out / m if len(modes) > 1 else args.out) for m in modes]
+    for mode, out in runs:
+        evaluate(
+            args.policy, objects, args.trials, args.seed, out, args.workers, args.record, mode or "ensemble"
+        )
+        print((out / "results.md").read_text())
+        print(f"wrote {out / 'results.json'}, {out / 'results.md'}, {out / 'results.png'}")
     return 0

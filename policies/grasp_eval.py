@@ -19,8 +19,9 @@ from envs.objects import OBJECTS
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 
-POLICIES = ("scripted",)
-"""Controllers that can be evaluated. Trained policies join when the grasp policy lands."""
+SCRIPTED = "scripted"
+MODES = ("ensemble", "receding")
+"""Deployment modes of a trained policy: temporal ensembling of chunks, or receding horizon."""
 
 
 @dataclass(frozen=True)
@@ -44,25 +45,52 @@ class EvalResult:
 
 
 def evaluate(
-    policy: str, objects: list[str], trials: int, seed: int, out: Path, workers: int = 2, record: bool = False
+    policy: str,
+    objects: list[str],
+    trials: int,
+    seed: int,
+    out: Path,
+    workers: int = 2,
+    record: bool = False,
+    mode: str = "ensemble",
 ) -> EvalResult:
-    """Run ``trials`` per object and write the result files into ``out``."""
-    if policy not in POLICIES:
-        raise HandroidError(
-            f"--policy: expected one of {list(POLICIES)} (trained grasp policies are not available "
-            f"yet), got {policy!r}"
-        )
-    from recorders.grasp_demos import run_trials
+    """Run ``trials`` per object and write the result files into ``out``.
 
+    ``policy`` is ``"scripted"`` (the scripted teleop operator, through the teleop loop) or a
+    trained grasp-policy checkpoint folder, rolled out in ``Handroid/Grasp-v0`` in ``mode``.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    episodes = out / "episodes"
-    if record:
-        episodes.mkdir(exist_ok=True)
-    jobs = [(k, "eval", seed, t, str(episodes) if record else None) for k in objects for t in range(trials)]
-    tally: dict[str, list[bool]] = defaultdict(list)
-    for r in run_trials(jobs, workers):
-        tally[r.key].append(r.success)
-    result = EvalResult(policy, seed, {k: (sum(tally[k]), len(tally[k])) for k in objects})
+    if policy == SCRIPTED:
+        from recorders.grasp_demos import run_trials
+
+        episodes = out / "episodes"
+        if record:
+            episodes.mkdir(exist_ok=True)
+        jobs = [
+            (k, "eval", seed, t, str(episodes) if record else None) for k in objects for t in range(trials)
+        ]
+        tally: dict[str, list[bool]] = defaultdict(list)
+        for r in run_trials(jobs, workers):
+            tally[r.key].append(r.success)
+        counts = {k: (sum(tally[k]), len(tally[k])) for k in objects}
+        name = SCRIPTED
+    else:
+        if not Path(policy).is_dir():
+            raise HandroidError(
+                f"--policy: expected 'scripted' or a trained checkpoint folder, got {policy!r}"
+            )
+        if mode not in MODES:
+            raise HandroidError(f"--mode: expected one of {list(MODES)}, got {mode!r}")
+        if record:
+            raise HandroidError(
+                "--record: rollouts of trained policies are not recorded yet; use --policy scripted"
+            )
+        from policies.grasp_policy.rollout import evaluate_policy
+
+        results = evaluate_policy(policy, mode, objects, trials, seed=seed, workers=workers)
+        counts = {k: (sum(ok for ok, _ in results[k]), len(results[k])) for k in objects}
+        name = f"{Path(policy).name} ({mode})"
+    result = EvalResult(name, seed, counts)
     write_results(result, out)
     return result
 

@@ -70,3 +70,10 @@ def test_tiny_evaluation_writes_table_json_and_png(tmp_path):
     table = (tmp_path / "results.md").read_text()
     assert "| **WD-40** | **Sprayer** |" in table and "| paper (real robot) | 7/10 | 5/10 | 72 % |" in table
     assert (tmp_path / "results.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_evaluate_rejects_a_missing_checkpoint(tmp_path):
+    from handroid_data.errors import HandroidError
+
+    with pytest.raises(HandroidError, match="--policy: expected 'scripted' or a trained checkpoint folder"):
+        evaluate(str(tmp_path / "missing"), ["wd40"], trials=1, seed=0, out=tmp_path / "out")
