@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "convert": ("handroid_data.convert_cli", "convert MCAP episodes into a LeRobot v3 dataset"),
     "collect": ("recorders.collect_cli", "record scripted task demonstrations as a LeRobot dataset"),
     "eval": ("policies.eval_cli", "evaluate controllers in simulation (per-object success tables)"),
+    "train": ("policies.train_cli", "train policies from LeRobot datasets"),
     "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
     "keyframe": ("recorders.keyframe_cli", "author, play and export keyframe motions"),
     "viz": ("handroid_data.viz_cli", "inspect an episode in Rerun"),

@@ -1,0 +1,143 @@
+"""The grasp diffusion policy's figures: inference per chunk, training time and loss, success.
+
+* Inference: milliseconds per action chunk on one CPU thread, DDIM with 10 steps, batch 1,
+  for this policy (PointNet++ and PointNet encoders; eager and as the deployment controller
+  runs it, U-Net traced) and, in the same run and interleaved, lerobot's ``DiffusionPolicy``
+  with its default config (512-1024-2048 U-Net, horizon 64) and with 128-256-512, fed the same
+  input sizes: the 34-D state and the 512 x 3 cloud flattened into
+  ``observation.environment_state`` (1,536-D). Medians over ``--repeats`` calls.
+* Training: steps, seconds, first / final loss of the checkpoint in ``--checkpoint`` (its
+  ``config.json`` and ``loss.json``, as written by ``handroid train grasp``); the loss curve is
+  copied to ``results/grasp_policy_loss.png``.
+* Success: the per-object table in ``--eval`` (``results.json`` files of
+  :func:`policies.grasp_policy.rollout.evaluate_policy` runs), if given.
+
+    .venv/bin/python benchmarks/grasp_policy.py --checkpoint runs/grasp_dp [--eval DIR ...] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import statistics
+import time
+from pathlib import Path
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+import torch  # noqa: E402
+
+from handroid_data.lerobot_compat import LeRobotDataset  # noqa: E402, F401  (lerobot, imported quietly)
+from policies.grasp_policy.config import make_config  # noqa: E402
+from policies.grasp_policy.controller import trace_for_deployment  # noqa: E402
+from policies.grasp_policy.model import GraspPolicyModel  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+STATE_DIM, N_POINTS, DDIM_STEPS = 34, 512, 10
+
+
+def ours(name: str, traced: bool):
+    model = GraspPolicyModel(make_config(name, num_inference_steps=DDIM_STEPS)).eval()
+    model = trace_for_deployment(model) if traced else model
+    states = torch.zeros(1, model.cfg.n_obs, STATE_DIM)
+    cloud = torch.rand(1, N_POINTS, 3) * 0.1 + torch.tensor([0.45, -0.05, 0.0])
+    return lambda: model.predict_chunk(states, cloud)
+
+
+def lerobot_diffusion(down_dims: tuple[int, ...] | None):
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+    from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+
+    extra = {} if down_dims is None else {"down_dims": down_dims}
+    cfg = DiffusionConfig(
+        device="cpu",
+        noise_scheduler_type="DDIM",
+        num_inference_steps=DDIM_STEPS,
+        input_features={
+            "observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,)),
+            "observation.environment_state": PolicyFeature(FeatureType.ENV, (N_POINTS * 3,)),
+        },
+        output_features={"action": PolicyFeature(FeatureType.ACTION, (STATE_DIM,))},
+        **extra,
+    )
+    policy = DiffusionPolicy(cfg).eval()
+    batch = {
+        "observation.state": torch.zeros(1, cfg.n_obs_steps, STATE_DIM),
+        "observation.environment_state": torch.rand(1, cfg.n_obs_steps, N_POINTS * 3),
+    }
+    return lambda: policy.diffusion.generate_actions(batch)
+
+
+def time_chunks(fns: dict, repeats: int) -> dict[str, float]:
+    """Median ms per call of each function, interleaved over ``repeats`` rounds."""
+    samples: dict[str, list[float]] = {k: [] for k in fns}
+    with torch.inference_mode():
+        for fn in fns.values():
+            fn()  # warm-up
+        for _ in range(repeats):
+            for key, fn in fns.items():
+                start = time.perf_counter()
+                fn()
+                samples[key].append(1000 * (time.perf_counter() - start))
+    return {k: round(statistics.median(v), 2) for k, v in samples.items()}
+
+
+def training_figures(folder: Path) -> dict:
+    cfg = json.loads((folder / "config.json").read_text())
+    losses = json.loads((folder / "loss.json").read_text())["loss"]
+    shutil.copyfile(folder / "loss.png", RESULTS / "grasp_policy_loss.png")
+    extra = cfg.get("extra", {})
+    return {
+        "checkpoint": str(folder),
+        "encoder": cfg["encoder"],
+        "down_dims": cfg["down_dims"],
+        "steps": len(losses),
+        "batch_size": cfg["batch_size"],
+        "train_seconds": extra.get("train_seconds"),
+        "episodes": extra.get("episodes"),
+        "first_loss_mean50": round(statistics.fmean(losses[:50]), 4),
+        "final_loss_mean50": round(statistics.fmean(losses[-50:]), 4),
+        "loss_png": "benchmarks/results/grasp_policy_loss.png",
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", type=Path, default=None, help="handroid train grasp --out folder")
+    parser.add_argument(
+        "--eval", type=Path, nargs="*", default=[], help="evaluation folders with results.json"
+    )
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--skip-lerobot-default", action="store_true", help="skip the 512-1024-2048 baseline")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    fns = {
+        "ours_pointnet2_eager": ours("default", False),
+        "ours_pointnet2_deployed": ours("default", True),
+        "ours_pointnet_deployed": ours("light", True),
+        "lerobot_diffusion_128_256_512": lerobot_diffusion((128, 256, 512)),
+    }
+    if not args.skip_lerobot_default:
+        fns["lerobot_diffusion_default_512_1024_2048"] = lerobot_diffusion(None)
+    result: dict = {
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}",
+        "inference_ms_per_chunk_1_thread_ddim10": time_chunks(fns, args.repeats),
+        "goal_inference_ms": 20,
+    }
+    if args.checkpoint is not None:
+        result["training"] = training_figures(args.checkpoint)
+    for folder in args.eval:
+        data = json.loads((folder / "results.json").read_text())
+        result.setdefault("success", {})[data["policy"]] = data
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "grasp_policy.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()

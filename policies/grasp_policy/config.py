@@ -1,0 +1,139 @@
+"""The grasp diffusion policy's hyper-parameters, as one dataclass with named presets.
+
+Frames and units: states and actions are joint positions (rad / m, the dataset's
+``observation.state`` / ``action`` layout: arm 7 then Handroid 27); point clouds are in the arm
+base frame (m). The cloud is centred on its mean; the centre, ``(c - cloud_center_ref) /
+cloud_center_scale``, is an extra conditioning feature, and the centred points are divided by
+``cloud_scale`` before the encoder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from handroid_data.errors import HandroidError
+
+
+class GraspConfigError(HandroidError):
+    """Raised for a bad grasp-policy configuration (field, expected, got)."""
+
+
+@dataclass
+class GraspPolicyConfig:
+    """Model, diffusion and training settings. Defaults follow the paper (n_obs 2, n_action 8)."""
+
+    # windows (frames at the dataset's fps)
+    n_obs: int = 2
+    horizon: int = 16
+    n_action: int = 8
+    state_dim: int = 34
+    action_dim: int = 34
+    n_points: int = 512
+    # observation encoders
+    encoder: str = "pointnet2"  # "pointnet2" (PointNet++) or "pointnet" (single stage)
+    cloud_feature_dim: int = 128
+    proprio_feature_dim: int = 64
+    proprio_hidden: int = 128
+    sa_centres: tuple[int, ...] = (64, 16)  # PointNet++ set-abstraction centres per stage
+    sa_radii: tuple[float, ...] = (0.03, 0.07)  # m, ball-query radii (before cloud_scale)
+    sa_neighbours: tuple[int, ...] = (16, 16)
+    sa_mlps: tuple[tuple[int, ...], ...] = ((32, 64), (64, 128))
+    pointnet_mlp: tuple[int, ...] = (64, 128, 256)
+    cloud_scale: float = 0.1  # m: centred points are divided by this
+    cloud_center_ref: tuple[float, float, float] = (0.5, 0.0, 0.05)  # m, base frame
+    cloud_center_scale: float = 0.05  # m
+    # noise model
+    down_dims: tuple[int, ...] = (64, 128)
+    kernel_size: int = 5
+    n_groups: int = 8
+    step_embed_dim: int = 64
+    # diffusion
+    num_train_timesteps: int = 100
+    num_inference_steps: int = 10  # DDIM steps at deployment
+    beta_schedule: str = "squaredcos_cap_v2"
+    prediction_type: str = "epsilon"
+    clip_sample: bool = True
+    # training
+    batch_size: int = 64
+    lr: float = 1e-3
+    weight_decay: float = 1e-6
+    warmup_steps: int = 200
+    steps: int = 6000
+    ema_decay: float = 0.995
+    checkpoint_every: int = 1000
+    min_range: float = 1e-3  # state/action min-max ranges narrower than this are widened (rad / m)
+    successful_only: bool = True  # train on the episodes labelled successful in the sidecar
+    seed: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("n_obs", "horizon", "n_action", "state_dim", "action_dim", "n_points"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise GraspConfigError(f"GraspPolicyConfig.{name}: expected an integer >= 1, got {value!r}")
+        if self.encoder not in ("pointnet2", "pointnet"):
+            raise GraspConfigError(
+                f"GraspPolicyConfig.encoder: expected 'pointnet2' or 'pointnet', got {self.encoder!r}"
+            )
+        if self.n_action > self.horizon - self.n_obs + 1:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.n_action: expected <= horizon - n_obs + 1 = "
+                f"{self.horizon - self.n_obs + 1}, got {self.n_action}"
+            )
+        stride = 2 ** (len(self.down_dims) - 1)
+        if self.horizon % stride:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.horizon: expected a multiple of {stride} for {len(self.down_dims)} "
+                f"U-Net levels, got {self.horizon}"
+            )
+        if not len(self.sa_centres) == len(self.sa_radii) == len(self.sa_neighbours) == len(self.sa_mlps):
+            raise GraspConfigError(
+                "GraspPolicyConfig.sa_*: expected sa_centres, sa_radii, sa_neighbours, sa_mlps of one length"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> GraspPolicyConfig:
+        names = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - set(names))
+        if unknown:
+            raise GraspConfigError(f"grasp policy config: unknown fields {unknown}")
+        kwargs = {}
+        for key, value in data.items():
+            if isinstance(value, list):  # JSON gives lists where the dataclass has tuples
+                value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+            kwargs[key] = value
+        return cls(**kwargs)
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "light": {"encoder": "pointnet", "pointnet_mlp": (64, 128, 128)},
+    "tiny": {  # tests: a few thousand parameters, a fraction of a millisecond per forward
+        "encoder": "pointnet2",
+        "cloud_feature_dim": 16,
+        "proprio_feature_dim": 16,
+        "proprio_hidden": 32,
+        "sa_centres": (16, 4),
+        "sa_neighbours": (8, 4),
+        "sa_mlps": ((16,), (16,)),
+        "down_dims": (16, 32),
+        "n_groups": 4,
+        "step_embed_dim": 16,
+        "batch_size": 32,
+        "warmup_steps": 10,
+        "checkpoint_every": 100,
+        "successful_only": False,
+    },
+}
+
+
+def make_config(name: str = "default", **overrides: Any) -> GraspPolicyConfig:
+    """The preset ``name`` (``default``, ``light``, ``tiny``) with ``overrides`` applied."""
+    if name not in PRESETS:
+        raise GraspConfigError(f"--config: expected one of {sorted(PRESETS)}, got {name!r}")
+    return GraspPolicyConfig(**{**PRESETS[name], **overrides})

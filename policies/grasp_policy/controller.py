@@ -1,0 +1,118 @@
+"""Deployment: a trained grasp policy as a step-by-step controller for ``Handroid/Grasp-v0``.
+
+``act(obs)`` takes the env's observation dict (``state`` (34,) rad / m, ``point_cloud`` (512, 3)
+base frame, m) and returns the joint targets (34,) for this control step. Two ways to turn
+chunks into steps:
+
+* ``"ensemble"`` (the paper's): predict a chunk at every step and combine the overlapping ones
+  by temporal ensembling (:class:`TemporalEnsembler`);
+* ``"receding"``: predict a chunk, execute its ``n_action`` steps, predict again.
+
+The proprioceptive history holds the last ``n_obs`` states; at the first step it is filled
+with the first state, as the training windows are padded at an episode's start.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from handroid_data.errors import HandroidError
+from policies.grasp_policy.ensembling import TemporalEnsembler
+from policies.grasp_policy.model import GraspPolicyModel
+
+MODES = ("ensemble", "receding")
+
+
+class ObservationError(HandroidError):
+    """Raised for an observation dict without the expected keys or shapes."""
+
+
+class GraspController:
+    """A policy with its observation history and chunk buffer; one instance per episode stream."""
+
+    def __init__(self, model: GraspPolicyModel, mode: str = "ensemble", seed: int = 0, decay: float = 0.01):
+        if mode not in MODES:
+            raise HandroidError(f"controller mode: expected one of {list(MODES)}, got {mode!r}")
+        self.model, self.mode, self.seed = model.eval(), mode, seed
+        cfg = model.cfg
+        self.ensembler = TemporalEnsembler(cfg.n_action, cfg.action_dim, decay)
+        self.history: deque[np.ndarray] = deque(maxlen=cfg.n_obs)
+        self.queue: deque[np.ndarray] = deque()
+        self.generator = torch.Generator()
+        self.step = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode: history, chunks, step counter; reseed the sampling noise."""
+        self.history.clear()
+        self.queue.clear()
+        self.ensembler.reset()
+        self.generator.manual_seed(self.seed)
+        self.step = 0
+
+    def _check(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+        cfg = self.model.cfg
+        expected = {"state": (cfg.state_dim,), "point_cloud": (cfg.n_points, 3)}
+        out = []
+        for key, shape in expected.items():
+            if key not in obs:
+                raise ObservationError(
+                    f"observation: key {key!r}: expected an array of shape {shape}, missing"
+                )
+            value = np.asarray(obs[key], np.float32)
+            if value.shape != shape:
+                raise ObservationError(f"observation {key!r}: expected shape {shape}, got {value.shape}")
+            out.append(value)
+        return out[0], out[1]
+
+    def predict_chunk(self, cloud: np.ndarray) -> np.ndarray:
+        """The chunk ``(n_action, action_dim)`` from the current history and ``cloud``."""
+        states = torch.from_numpy(np.stack(self.history))[None]
+        chunk = self.model.predict_chunk(states, torch.from_numpy(cloud)[None], self.generator)
+        return chunk[0].numpy().astype(np.float64)
+
+    def act(self, obs: dict) -> np.ndarray:
+        """Joint targets ``(action_dim,)`` (rad / m) for this control step."""
+        state, cloud = self._check(obs)
+        if not self.history:
+            self.history.extend([state] * self.history.maxlen)
+        else:
+            self.history.append(state)
+        if self.mode == "ensemble":
+            self.ensembler.add(self.step, self.predict_chunk(cloud))
+            action = self.ensembler.action(self.step)
+        else:
+            if not self.queue:
+                self.queue.extend(self.predict_chunk(cloud))
+            action = self.queue.popleft()
+        self.step += 1
+        return action
+
+
+def trace_for_deployment(model: GraspPolicyModel) -> GraspPolicyModel:
+    """Replace the U-Net by a TorchScript trace frozen for batch 1 (about twice as fast on one
+    CPU thread; same arithmetic up to float rounding)."""
+    cfg = model.cfg
+    unet = model.diffusion.unet
+    cond_dim = unet.down[0][0].film[1].in_features - cfg.step_embed_dim
+    args = (
+        torch.zeros(1, cfg.horizon, cfg.action_dim),
+        torch.zeros(1, dtype=torch.long),
+        torch.zeros(1, cond_dim),
+    )
+    with torch.no_grad():
+        traced = torch.jit.freeze(torch.jit.trace(unet.eval(), args))
+    model.diffusion.unet = traced
+    return model
+
+
+def load_controller(
+    path: str | Path, mode: str = "ensemble", seed: int = 0, fast: bool = True, decay: float = 0.01
+) -> GraspController:
+    """The controller for the checkpoint folder ``path`` (``handroid train grasp --out``)."""
+    model = GraspPolicyModel.load(Path(path))
+    return GraspController(trace_for_deployment(model) if fast else model, mode, seed, decay)

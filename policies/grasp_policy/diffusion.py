@@ -1,0 +1,104 @@
+"""The diffusion policy core: observation encoders + FiLM U-Net, DDPM training, DDIM sampling.
+
+Everything here works on normalised states and actions (``[-1, 1]`` per joint, see
+:mod:`policies.grasp_policy.normalizer`) and on raw point clouds in the arm base frame (m):
+the cloud is centred on its mean here, the centre becomes a conditioning feature. Noise
+schedules are diffusers' ``DDPMScheduler`` (training) and ``DDIMScheduler`` (deployment, eta 0,
+so sampling is deterministic given the initial noise).
+"""
+
+from __future__ import annotations
+
+import torch
+from diffusers import DDIMScheduler, DDPMScheduler
+from torch import nn
+
+from policies.grasp_policy.config import GraspConfigError, GraspPolicyConfig
+from policies.grasp_policy.encoders import ProprioEncoder, make_cloud_encoder
+from policies.grasp_policy.unet import ConditionalUnet1D
+
+
+class GraspDiffusion(nn.Module):
+    """Noise model and schedules. Shapes: states ``(B, n_obs, state_dim)`` normalised; cloud
+    ``(B, n_points, 3)`` base frame (m), the current frame's; actions ``(B, horizon,
+    action_dim)`` normalised, the first at frame ``t - n_obs + 1``."""
+
+    def __init__(self, cfg: GraspPolicyConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.cloud_encoder = make_cloud_encoder(cfg)
+        self.proprio_encoder = ProprioEncoder(cfg)
+        cond_dim = self.cloud_encoder.out_dim + 3 + self.proprio_encoder.out_dim
+        self.unet = ConditionalUnet1D(
+            cfg.action_dim, cond_dim, tuple(cfg.down_dims), cfg.kernel_size, cfg.n_groups, cfg.step_embed_dim
+        )
+        self.register_buffer("center_ref", torch.tensor(cfg.cloud_center_ref, dtype=torch.float32))
+        schedule = {
+            "num_train_timesteps": cfg.num_train_timesteps,
+            "beta_schedule": cfg.beta_schedule,
+            "prediction_type": cfg.prediction_type,
+            "clip_sample": cfg.clip_sample,
+        }
+        self.train_scheduler = DDPMScheduler(**schedule)
+        self.sample_scheduler = DDIMScheduler(**schedule, set_alpha_to_one=True, steps_offset=0)
+
+    def _check(self, name: str, x: torch.Tensor, shape: tuple[int, ...]) -> None:
+        if tuple(x.shape[1:]) != shape:
+            raise GraspConfigError(
+                f"{name}: expected shape (B, {', '.join(map(str, shape))}), got {tuple(x.shape)}"
+            )
+
+    def condition(self, states: torch.Tensor, cloud: torch.Tensor) -> torch.Tensor:
+        """Global condition ``(B, cond_dim)``: cloud feature, cloud centre, proprio feature."""
+        cfg = self.cfg
+        self._check("states", states, (cfg.n_obs, cfg.state_dim))
+        self._check("cloud", cloud, (cfg.n_points, 3))
+        centre = cloud.mean(dim=1)
+        local = (cloud - centre[:, None, :]) / cfg.cloud_scale
+        centre_feat = (centre - self.center_ref) / cfg.cloud_center_scale
+        return torch.cat([self.cloud_encoder(local), centre_feat, self.proprio_encoder(states)], dim=-1)
+
+    def loss(
+        self,
+        states: torch.Tensor,
+        cloud: torch.Tensor,
+        actions: torch.Tensor,
+        action_is_pad: torch.Tensor | None = None,
+        generator: torch.Generator | None = None,
+    ) -> torch.Tensor:
+        """DDPM noise-prediction MSE, padded action steps left out."""
+        self._check("actions", actions, (self.cfg.horizon, self.cfg.action_dim))
+        cond = self.condition(states, cloud)
+        b = actions.shape[0]
+        noise = torch.randn(actions.shape, generator=generator, device=actions.device, dtype=actions.dtype)
+        steps = torch.randint(
+            0, self.cfg.num_train_timesteps, (b,), generator=generator, device=actions.device
+        )
+        noisy = self.train_scheduler.add_noise(actions, noise, steps)
+        pred = self.unet(noisy, steps, cond)
+        target = noise if self.cfg.prediction_type == "epsilon" else actions
+        err = ((pred - target) ** 2).mean(dim=-1)  # (B, T)
+        if action_is_pad is None:
+            return err.mean()
+        keep = (~action_is_pad).to(err.dtype)
+        return (err * keep).sum() / keep.sum().clamp_min(1.0)
+
+    @torch.no_grad()
+    def sample(
+        self,
+        states: torch.Tensor,
+        cloud: torch.Tensor,
+        generator: torch.Generator | None = None,
+        num_steps: int | None = None,
+    ) -> torch.Tensor:
+        """DDIM sampling of normalised actions ``(B, horizon, action_dim)``."""
+        cond = self.condition(states, cloud)
+        shape = (states.shape[0], self.cfg.horizon, self.cfg.action_dim)
+        x = torch.randn(shape, generator=generator, device=states.device, dtype=states.dtype)
+        scheduler = self.sample_scheduler
+        scheduler.set_timesteps(num_steps or self.cfg.num_inference_steps)
+        for t in scheduler.timesteps:
+            step = torch.full((shape[0],), int(t), dtype=torch.long, device=states.device)
+            eps = self.unet(x, step, cond)
+            x = scheduler.step(eps, t, x).prev_sample
+        return x

@@ -1,0 +1,84 @@
+"""Min-max normalisation of states and actions to [-1, 1], with lerobot's formula.
+
+Statistics come from a dataset's ``meta/stats.json`` (``observation.state`` and ``action``:
+``min`` / ``max`` per joint, rad or m). Joints that never move in the demonstrations (held
+fingers, the slides) have ``max == min``; lerobot would divide by 1e-8 there, so any
+deviation at deployment would blow up. :func:`widened_stats` first widens every range to at
+least ``min_range`` about its centre; the same widened statistics feed lerobot's
+``NormalizerProcessorStep`` in the LeRobot wrapper, so both paths compute the same numbers.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from handroid_data.errors import HandroidError
+
+STATE, ACTION = "observation.state", "action"
+
+
+class StatsError(HandroidError):
+    """Raised when ``meta/stats.json`` lacks what the policy needs."""
+
+
+def widened_stats(stats: dict, min_range: float) -> dict[str, dict[str, np.ndarray]]:
+    """``{STATE, ACTION: {"min", "max"}}`` float32 arrays, ranges widened to ``>= min_range``."""
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for key in (STATE, ACTION):
+        if key not in stats or "min" not in stats[key] or "max" not in stats[key]:
+            raise StatsError(f"stats: key {key!r}: expected 'min' and 'max' entries, found none")
+        lo = np.asarray(stats[key]["min"], np.float64).reshape(-1)
+        hi = np.asarray(stats[key]["max"], np.float64).reshape(-1)
+        centre, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, min_range / 2)
+        out[key] = {"min": (centre - half).astype(np.float32), "max": (centre + half).astype(np.float32)}
+    return out
+
+
+def read_stats(root: Path, min_range: float) -> dict[str, dict[str, np.ndarray]]:
+    """The widened state/action statistics of the dataset at ``root``."""
+    path = Path(root) / "meta" / "stats.json"
+    try:
+        stats = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise StatsError(f"{path}: expected a LeRobot dataset's stats.json ({e})") from None
+    try:
+        return widened_stats(stats, min_range)
+    except StatsError as e:
+        raise StatsError(f"{path}: {e}") from None
+
+
+class MinMaxNormalizer(nn.Module):
+    """``2 (x - min) / (max - min) - 1`` per joint for the state and the action (buffers, saved
+    with the weights)."""
+
+    def __init__(self, state_dim: int, action_dim: int):
+        super().__init__()
+        self.register_buffer("state_min", -torch.ones(state_dim))
+        self.register_buffer("state_max", torch.ones(state_dim))
+        self.register_buffer("action_min", -torch.ones(action_dim))
+        self.register_buffer("action_max", torch.ones(action_dim))
+
+    def set_stats(self, stats: dict[str, dict[str, np.ndarray]]) -> None:
+        for key, name in ((STATE, "state"), (ACTION, "action")):
+            for bound in ("min", "max"):
+                buf = getattr(self, f"{name}_{bound}")
+                value = torch.as_tensor(np.asarray(stats[key][bound]), dtype=buf.dtype)
+                if value.shape != buf.shape:
+                    raise StatsError(
+                        f"stats {key}.{bound}: expected shape {tuple(buf.shape)}, got {tuple(value.shape)}"
+                    )
+                buf.copy_(value)
+
+    def normalize_state(self, x: torch.Tensor) -> torch.Tensor:
+        return 2 * (x - self.state_min) / (self.state_max - self.state_min) - 1
+
+    def normalize_action(self, x: torch.Tensor) -> torch.Tensor:
+        return 2 * (x - self.action_min) / (self.action_max - self.action_min) - 1
+
+    def unnormalize_action(self, x: torch.Tensor) -> torch.Tensor:
+        return (x + 1) / 2 * (self.action_max - self.action_min) + self.action_min

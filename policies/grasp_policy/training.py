@@ -1,0 +1,239 @@
+"""Training the grasp diffusion policy on a Handroid LeRobot dataset.
+
+Batches come from :class:`handroid_data.window_loader.WindowDataset` (``action_offset = 1 -
+n_obs``, lerobot's diffusion convention); AdamW with linear warm-up then cosine decay; an EMA
+copy of the weights is what gets saved. The output folder holds ``config.json`` +
+``model.safetensors`` (EMA weights, loadable by :meth:`GraspPolicyModel.load`), ``loss.json``,
+``loss.png``, and ``checkpoints/last/training_state.pt`` (model, EMA, optimiser, schedule,
+step) for ``resume``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, SubsetRandomSampler
+
+from handroid_data.atomic_file import atomic_output
+from handroid_data.errors import HandroidError
+from handroid_data.window_loader import WindowDataset, collate_windows
+from policies.grasp_policy.config import GraspPolicyConfig
+from policies.grasp_policy.model import CONFIG_FILE, GraspPolicyModel
+from policies.grasp_policy.normalizer import read_stats
+
+STATE_FILE = "training_state.pt"
+
+
+class TrainingError(HandroidError):
+    """Raised for training inputs that cannot work (no episodes, mismatched resume)."""
+
+
+@dataclass(frozen=True)
+class TrainSummary:
+    steps: int
+    seconds: float
+    first_loss: float  # mean of the first 50 steps
+    final_loss: float  # mean of the last 50 steps
+    frames: int
+    episodes: int
+    out: Path
+
+    def line(self) -> str:
+        return (
+            f"trained {self.steps} steps in {self.seconds:.0f} s on {self.frames} frames of {self.episodes} "
+            f"episodes: loss {self.first_loss:.4f} -> {self.final_loss:.4f}; wrote {self.out}"
+        )
+
+
+def training_frames(ds: WindowDataset, successful_only: bool) -> tuple[np.ndarray, int]:
+    """Frame indices to train on and the number of episodes they come from."""
+    episodes = ds.arrays["episode_index"]
+    keep = np.unique(episodes)
+    if successful_only:
+        from handroid_data.convert import read_sidecar
+
+        rows = read_sidecar(ds.root)
+        labelled = {int(r["episode_index"]) for r in rows if r.get("success")}
+        keep = np.array(sorted(labelled & set(keep.tolist())), np.int64)
+        if keep.size == 0:
+            raise TrainingError(
+                f"{ds.root / 'meta' / 'handroid_episodes.jsonl'}: field 'success': expected some episodes "
+                "labelled true with successful_only, found none"
+            )
+    return np.flatnonzero(np.isin(episodes, keep)), int(keep.size)
+
+
+def lr_factor(step: int, warmup: int, total: int) -> float:
+    """Linear warm-up over ``warmup`` steps, then cosine decay to zero at ``total``."""
+    if step < warmup:
+        return (step + 1) / warmup
+    progress = (step - warmup) / max(1, total - warmup)
+    return 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress)))
+
+
+@torch.no_grad()
+def ema_update(ema: torch.nn.Module, model: torch.nn.Module, decay: float) -> None:
+    for e, p in zip(ema.parameters(), model.parameters(), strict=True):
+        e.lerp_(p.detach(), 1.0 - decay)
+
+
+def plot_loss(losses: list[float], path: Path, title: str) -> None:
+    """Per-step loss (light) and its 50-step running mean, log scale, as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    y = np.asarray(losses)
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(y, color="tab:blue", alpha=0.25, lw=0.8, label="step")
+    if len(y) >= 50:
+        ax.plot(
+            np.arange(49, len(y)),
+            np.convolve(y, np.ones(50) / 50, "valid"),
+            color="tab:blue",
+            label="mean 50",
+        )
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel("noise MSE (normalised)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_output(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=110)
+    plt.close(fig)
+
+
+def train(
+    cfg: GraspPolicyConfig,
+    dataset: Path,
+    out: Path,
+    resume: bool = False,
+    progress: bool = True,
+    max_seconds: float | None = None,
+) -> TrainSummary:
+    """Train ``cfg.steps`` steps on the dataset at ``dataset``; write the results into ``out``.
+
+    ``resume`` continues from ``out/checkpoints/last`` (same config required); ``max_seconds``
+    stops early (the schedule still assumes ``cfg.steps``) and saves what there is."""
+    out = Path(out)
+    state_path = out / "checkpoints" / "last" / STATE_FILE
+    torch.manual_seed(cfg.seed)
+    ds = WindowDataset(dataset, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
+    for key, dim in (("observation.state", cfg.state_dim), ("action", cfg.action_dim)):
+        shape = tuple(ds.features.get(key, {}).get("shape", ()))
+        if shape != (dim,):
+            raise TrainingError(
+                f"{dataset}/meta/info.json: feature {key!r}: expected shape ({dim},), got {shape}"
+            )
+    if tuple(ds.features.get("observation.point_cloud", {}).get("shape", ())) != (cfg.n_points, 3):
+        raise TrainingError(
+            f"{dataset}/meta/info.json: feature 'observation.point_cloud': expected shape ({cfg.n_points}, 3)"
+        )
+    frames, n_episodes = training_frames(ds, cfg.successful_only)
+    model = GraspPolicyModel(cfg)
+    model.normalizer.set_stats(read_stats(dataset, cfg.min_range))
+    ema = copy.deepcopy(model).requires_grad_(False)
+    optim = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.LambdaLR(optim, lambda s: lr_factor(s, cfg.warmup_steps, cfg.steps))
+    step, losses, seconds_before = 0, [], 0.0
+    if resume:
+        if not state_path.is_file():
+            raise TrainingError(f"--resume: expected {state_path}, not found")
+        state = torch.load(state_path, weights_only=False)
+        if state["config"] != {**cfg.to_dict(), "steps": state["config"]["steps"]}:
+            raise TrainingError(
+                f"--resume: {state_path}: expected the same config as this run, found another"
+            )
+        model.load_state_dict(state["model"])
+        ema.load_state_dict(state["ema"])
+        optim.load_state_dict(state["optim"])
+        sched.load_state_dict(state["sched"])
+        step, losses = int(state["step"]), list(state["losses"])
+        seconds_before = float(state.get("seconds", 0.0))
+    generator = torch.Generator().manual_seed(cfg.seed + step)
+    sampler = SubsetRandomSampler(frames.tolist(), generator=generator)
+    loader = DataLoader(
+        ds, batch_size=cfg.batch_size, sampler=sampler, collate_fn=collate_windows, drop_last=True
+    )
+    if len(loader) == 0:
+        raise TrainingError(
+            f"{dataset}: expected at least batch_size={cfg.batch_size} frames, got {frames.size}"
+        )
+
+    def save_state() -> None:
+        state_path.parent.mkdir(parents=True, exist_ok=True)
+        payload = {
+            "config": cfg.to_dict(),
+            "model": model.state_dict(),
+            "ema": ema.state_dict(),
+            "optim": optim.state_dict(),
+            "sched": sched.state_dict(),
+            "step": step,
+            "losses": losses,
+            "seconds": seconds_before + time.perf_counter() - start,
+        }
+        with atomic_output(state_path, "wb") as f:
+            torch.save(payload, f)
+        ema.save(
+            out,
+            {
+                "dataset": str(dataset),
+                "trained_steps": step,
+                "train_seconds": round(payload["seconds"], 1),
+                "episodes": n_episodes,
+                "frames": int(frames.size),
+                "final_loss": round(float(np.mean(losses[-50:])), 5),
+            },
+        )
+        with atomic_output(out / "loss.json", "w") as f:
+            json.dump({"loss": [round(v, 6) for v in losses]}, f)
+        plot_loss(losses, out / "loss.png", f"grasp diffusion policy: {step} steps, {n_episodes} episodes")
+
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    bar = tqdm(total=cfg.steps, initial=step, disable=not progress, desc="train grasp", unit="step")
+    model.train()
+    while step < cfg.steps:
+        for batch in loader:
+            loss = model.batch_loss(batch, generator)
+            optim.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            optim.step()
+            sched.step()
+            step += 1
+            ema_update(ema, model, min(cfg.ema_decay, (1 + step) / (10 + step)))
+            losses.append(float(loss.detach()))
+            bar.update(1)
+            if step % 20 == 0:
+                bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}", lr=f"{sched.get_last_lr()[0]:.1e}")
+            if step % cfg.checkpoint_every == 0 and step < cfg.steps:
+                save_state()
+            timed_out = max_seconds is not None and time.perf_counter() - start > max_seconds
+            if step >= cfg.steps or timed_out:
+                break
+        if max_seconds is not None and time.perf_counter() - start > max_seconds:
+            break
+    bar.close()
+    save_state()
+    seconds = time.perf_counter() - start
+    assert (out / CONFIG_FILE).is_file()
+    return TrainSummary(
+        step,
+        seconds,
+        float(np.mean(losses[:50])),
+        float(np.mean(losses[-50:])),
+        int(frames.size),
+        n_episodes,
+        out,
+    )

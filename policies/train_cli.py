@@ -1,0 +1,45 @@
+"""``handroid train grasp``: train the diffusion grasp policy on a Handroid LeRobot dataset."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="train_command", metavar="TASK", required=True)
+    p = sub.add_parser("grasp", help="diffusion policy: object cloud + proprioception -> action chunks")
+    p.add_argument(
+        "--dataset", type=Path, required=True, help="LeRobot dataset root (e.g. runs/grasp/dataset)"
+    )
+    p.add_argument("--out", type=Path, required=True, help="output folder: weights, config, loss curve")
+    p.add_argument("--config", default="default", help="preset: default (PointNet++), light (PointNet), tiny")
+    p.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the preset's)")
+    p.add_argument("--batch-size", type=int, default=None)
+    p.add_argument("--all-episodes", action="store_true", help="also train on episodes labelled failed")
+    p.add_argument("--max-minutes", type=float, default=None, help="stop early and save after this long")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=_train)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from handroid_data.errors import HandroidError
+    from policies.grasp_policy.config import make_config
+    from policies.grasp_policy.training import train
+
+    if args.steps is not None and args.steps < 1:
+        raise HandroidError(f"--steps: expected an integer >= 1, got {args.steps}")
+    overrides: dict = {"seed": args.seed}
+    if args.steps is not None:
+        overrides["steps"] = args.steps
+    if args.batch_size is not None:
+        overrides["batch_size"] = args.batch_size
+    if args.all_episodes:
+        overrides["successful_only"] = False
+    cfg = make_config(args.config, **overrides)
+    max_seconds = None if args.max_minutes is None else 60.0 * args.max_minutes
+    summary = train(cfg, args.dataset, args.out, args.resume, not args.no_progress, max_seconds)
+    print(summary.line())
+    return 0

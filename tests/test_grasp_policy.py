@@ -1,0 +1,189 @@
+"""Grasp diffusion policy: encoder geometry, shapes and masks, ensembling arithmetic, training
+(overfit, resume) and the checkpoint round trip."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from test_grasp_policy_common import make_dataset
+
+from policies.grasp_policy.config import GraspConfigError, make_config
+from policies.grasp_policy.diffusion import GraspDiffusion
+from policies.grasp_policy.encoders import ball_query, farthest_point_sample, gather_points
+from policies.grasp_policy.ensembling import EnsembleError, TemporalEnsembler
+from policies.grasp_policy.model import CheckpointError, GraspPolicyModel
+from policies.grasp_policy.normalizer import widened_stats
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
+def test_farthest_point_sample_spreads_points():
+    # two tight clusters and a far outlier: the outlier and one point of each cluster come first
+    pts = torch.tensor([[0, 0, 0], [0.01, 0, 0], [1, 0, 0], [1.01, 0, 0], [5, 5, 5]], dtype=torch.float32)
+    idx = farthest_point_sample(pts[None], 3)[0].tolist()
+    assert idx[0] == 4  # farthest from the mean
+    assert {idx[1] // 2, idx[2] // 2} == {0, 1}
+    with pytest.raises(GraspConfigError, match=r"expected 1 <= m <= 5, got 6"):
+        farthest_point_sample(pts[None], 6)
+
+
+def test_ball_query_first_in_radius_then_repeats():
+    pts = torch.tensor([[0, 0, 0], [0.5, 0, 0], [3, 0, 0], [0.2, 0, 0]], dtype=torch.float32)[None]
+    centres = pts[:, [0, 2]]
+    idx = ball_query(pts, centres, radius=0.6, k=4)[0].tolist()
+    assert idx[0] == [0, 1, 3, 0]  # in index order, padded with the first found
+    assert idx[1] == [2, 2, 2, 2]
+    grouped = gather_points(pts, torch.tensor([idx]))
+    assert grouped.shape == (1, 2, 4, 3)
+
+
+def test_encoders_and_noise_model_shapes():
+    for name in ("tiny", "light"):
+        cfg = make_config(name)
+        model = GraspDiffusion(cfg)
+        states, cloud = torch.zeros(3, cfg.n_obs, cfg.state_dim), torch.rand(3, cfg.n_points, 3)
+        cond = model.condition(states, cloud)
+        assert cond.shape == (3, cfg.cloud_feature_dim + 3 + cfg.proprio_feature_dim)
+        out = model.unet(torch.zeros(3, cfg.horizon, cfg.action_dim), torch.tensor([0, 5, 99]), cond)
+        assert out.shape == (3, cfg.horizon, cfg.action_dim)
+        assert model.sample(states, cloud, num_steps=2).shape == (3, cfg.horizon, cfg.action_dim)
+    with pytest.raises(GraspConfigError, match=r"cloud: expected shape \(B, 512, 3\), got \(3, 100, 3\)"):
+        model.condition(states, torch.zeros(3, 100, 3))
+
+
+def test_loss_averages_over_unpadded_steps_only():
+    cfg = make_config("tiny")
+    model = GraspDiffusion(cfg)
+    states, cloud = torch.zeros(2, cfg.n_obs, cfg.state_dim), torch.rand(2, cfg.n_points, 3)
+    actions = torch.rand(2, cfg.horizon, cfg.action_dim) * 2 - 1
+    pad = torch.zeros(2, cfg.horizon, dtype=torch.bool)
+    pad[0, 10:] = True
+    loss = model.loss(states, cloud, actions, pad, torch.Generator().manual_seed(1))
+    # the same draws by hand: noise, then steps, from the generator
+    g = torch.Generator().manual_seed(1)
+    noise = torch.randn(actions.shape, generator=g)
+    steps = torch.randint(0, cfg.num_train_timesteps, (2,), generator=g)
+    pred = model.unet(
+        model.train_scheduler.add_noise(actions, noise, steps), steps, model.condition(states, cloud)
+    )
+    err = ((pred - noise) ** 2).mean(-1)
+    assert loss.item() == pytest.approx(err[~pad].mean().item(), rel=1e-5)
+    assert loss.item() != pytest.approx(err.mean().item(), rel=1e-5)
+    unmasked = model.loss(states, cloud, actions, None, torch.Generator().manual_seed(1))
+    assert unmasked.item() == pytest.approx(err.mean().item(), rel=1e-5)
+
+
+def test_config_rejects_bad_fields():
+    with pytest.raises(
+        GraspConfigError, match=r"GraspPolicyConfig.encoder: expected 'pointnet2' or 'pointnet'"
+    ):
+        make_config(encoder="dgcnn")
+    with pytest.raises(GraspConfigError, match=r"n_action: expected <= horizon - n_obs \+ 1 = 15, got 16"):
+        make_config(n_action=16)
+    with pytest.raises(GraspConfigError, match=r"horizon: expected a multiple of 2"):
+        make_config(horizon=15)
+    with pytest.raises(GraspConfigError, match=r"--config: expected one of"):
+        make_config("huge")
+
+
+def test_widened_stats_keep_ranges_and_widen_constant_joints():
+    stats = {k: {"min": [0.0, 1.0], "max": [2.0, 1.0]} for k in ("observation.state", "action")}
+    w = widened_stats(stats, 0.01)
+    np.testing.assert_allclose(w["action"]["min"], [0.0, 0.995], atol=1e-7)
+    np.testing.assert_allclose(w["action"]["max"], [2.0, 1.005], atol=1e-7)
+
+
+def test_temporal_ensembling_by_hand():
+    ens = TemporalEnsembler(n_action=3, action_dim=1, decay=0.5)
+    ens.add(0, np.array([[0.0], [1.0], [2.0]]))
+    assert ens.action(0)[0] == pytest.approx(0.0)
+    ens.add(1, np.array([[10.0], [11.0], [12.0]]))
+    # step 1: chunk 0 proposes 1, chunk 1 proposes 10; weights 1 (oldest) and e^-0.5
+    w = np.exp(-0.5)
+    assert ens.action(1)[0] == pytest.approx((1.0 + w * 10.0) / (1.0 + w))
+    ens.add(2, np.array([[20.0], [21.0], [22.0]]))
+    # step 2: proposals 2, 11, 20 with weights 1, e^-0.5, e^-1
+    expected = (2.0 + w * 11.0 + w * w * 20.0) / (1.0 + w + w * w)
+    assert ens.action(2)[0] == pytest.approx(expected)
+    ens.add(3, np.array([[30.0], [31.0], [32.0]]))
+    # step 3: chunk 0 has ended
+    assert ens.action(3)[0] == pytest.approx((12.0 + w * 21.0 + w * w * 30.0) / (1.0 + w + w * w))
+    assert len(ens.chunks) == 3
+    with pytest.raises(EnsembleError, match=r"chunk: expected shape \(3, 1\), got \(2, 1\)"):
+        ens.add(4, np.zeros((2, 1)))
+    with pytest.raises(EnsembleError, match=r"chunk step: expected > 3, got 3"):
+        ens.add(3, np.zeros((3, 1)))
+
+
+def test_save_load_round_trip_gives_identical_actions(tmp_path):
+    cfg = make_config("tiny")
+    model = GraspPolicyModel(cfg).eval()
+    stats = {
+        k: {"min": -np.ones(34), "max": np.linspace(0.5, 2.0, 34)} for k in ("observation.state", "action")
+    }
+    model.normalizer.set_stats(widened_stats(stats, 1e-3))
+    model.save(tmp_path / "ckpt")
+    loaded = GraspPolicyModel.load(tmp_path / "ckpt")
+    states = torch.rand(1, cfg.n_obs, cfg.state_dim)
+    cloud = torch.rand(1, cfg.n_points, 3) * 0.1 + torch.tensor([0.5, 0.0, 0.05])
+    a = model.predict_chunk(states, cloud, torch.Generator().manual_seed(7))
+    b = loaded.predict_chunk(states, cloud, torch.Generator().manual_seed(7))
+    assert a.shape == (1, cfg.n_action, cfg.action_dim)
+    assert torch.equal(a, b)
+    with pytest.raises(CheckpointError, match=r"expected a grasp-policy checkpoint with config.json"):
+        GraspPolicyModel.load(tmp_path)
+
+
+def test_window_batches_have_masks_and_successful_only(tmp_path):
+    from handroid_data.window_loader import WindowDataset
+    from policies.grasp_policy.training import TrainingError, training_frames
+
+    root = make_dataset(tmp_path, n_episodes=2, seconds=1.0, failed=(1,))
+    ds = WindowDataset(root, 2, 16, action_offset=-1)
+    batch = ds.get_batch([0, len(ds) - 1])
+    assert batch["observation.state"].shape == (2, 2, 34)
+    assert batch["observation.point_cloud"].shape == (2, 2, 512, 3)
+    assert batch["action"].shape == (2, 16, 34)
+    assert batch["observation.state_is_pad"][0].tolist() == [True, False]  # first frame: history padded
+    assert batch["action_is_pad"][1].sum() == 14  # last frame: only 2 actions left (offset -1)
+    frames, episodes = training_frames(ds, successful_only=True)
+    assert episodes == 1 and set(ds.arrays["episode_index"][frames].tolist()) == {0}
+    assert GraspPolicyModel(make_config("tiny")).batch_loss(batch).ndim == 0
+    all_failed = make_dataset(tmp_path / "b", n_episodes=1, seconds=1.0, failed=(0,))
+    with pytest.raises(TrainingError, match=r"field 'success': expected some episodes labelled true"):
+        training_frames(WindowDataset(all_failed, 2, 16), successful_only=True)
+
+
+@pytest.mark.slow
+def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
+    """Two episodes, the tiny model predicting the clean chunk (``prediction_type="sample"``: its
+    MSE goes to zero when the chunks are memorised; an epsilon MSE falls much more slowly)."""
+    from policies.grasp_policy.training import TrainingError, train
+
+    root = make_dataset(tmp_path, n_episodes=2, seconds=2.0)
+    kw = {"lr": 3e-3, "prediction_type": "sample", "checkpoint_every": 60, "ema_decay": 0.9}
+    summary = train(make_config("tiny", steps=120, **kw), root, tmp_path / "run", progress=False)
+    assert summary.steps == 120 and summary.episodes == 2
+    assert summary.final_loss * 10 <= summary.first_loss, summary.line()
+    for name in (
+        "config.json",
+        "model.safetensors",
+        "loss.png",
+        "loss.json",
+        "checkpoints/last/training_state.pt",
+    ):
+        assert (tmp_path / "run" / name).is_file(), name
+    resumed = train(make_config("tiny", steps=130, **kw), root, tmp_path / "run", resume=True, progress=False)
+    assert resumed.steps == 130
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["extra"]["trained_steps"] == 130
+    with pytest.raises(TrainingError, match=r"--resume: .* expected the same config"):
+        train(make_config("tiny", steps=140, lr=1e-3), root, tmp_path / "run", resume=True, progress=False)
