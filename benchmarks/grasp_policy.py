@@ -125,7 +125,7 @@ def main() -> None:
     if not args.skip_lerobot_default:
         fns["lerobot_diffusion_default_512_1024_2048"] = lerobot_diffusion(None)
     result: dict = {
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}",
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}",
         "inference_ms_per_chunk_1_thread_ddim10": time_chunks(fns, args.repeats),
         "goal_inference_ms": 20,
     }

@@ -61,7 +61,7 @@ def test_encoders_and_noise_model_shapes():
 
 
 def test_loss_averages_over_unpadded_steps_only():
-    cfg = make_config("tiny")
+    cfg = make_config("tiny", prediction_type="epsilon")
     model = GraspDiffusion(cfg)
     states, cloud = torch.zeros(2, cfg.n_obs, cfg.state_dim), torch.rand(2, cfg.n_points, 3)
     actions = torch.rand(2, cfg.horizon, cfg.action_dim) * 2 - 1
@@ -187,3 +187,66 @@ def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
     assert json.loads((tmp_path / "run" / "config.json").read_text())["extra"]["trained_steps"] == 130
     with pytest.raises(TrainingError, match=r"--resume: .* expected the same config"):
         train(make_config("tiny", steps=140, lr=1e-3), root, tmp_path / "run", resume=True, progress=False)
+
+
+def _tiny_checkpoint(tmp_path):
+    model = GraspPolicyModel(make_config("tiny"))
+    stats = {k: {"min": -np.ones(34), "max": np.ones(34)} for k in ("observation.state", "action")}
+    model.normalizer.set_stats(widened_stats(stats, 1e-3))
+    model.save(tmp_path / "ckpt")
+    return tmp_path / "ckpt"
+
+
+def test_controller_modes_replan_as_documented(tmp_path):
+    from policies.grasp_policy.controller import ObservationError, load_controller
+
+    ckpt = _tiny_checkpoint(tmp_path)
+    obs = {"state": np.zeros(34, np.float32), "point_cloud": np.random.default_rng(0).random((512, 3))}
+    calls = {}
+    for mode in ("ensemble", "receding"):
+        controller = load_controller(ckpt, mode)
+        calls[mode] = 0
+        original = controller.predict_chunk
+
+        def counted(cloud, original=original, mode=mode):
+            calls[mode] += 1
+            return original(cloud)
+
+        controller.predict_chunk = counted
+        actions = [controller.act(obs) for _ in range(10)]
+        assert all(a.shape == (34,) for a in actions)
+        controller.reset()
+        assert controller.step == 0 and not controller.history
+    assert calls == {"ensemble": 10, "receding": 2}  # n_action = 8: replans at steps 0 and 8
+    with pytest.raises(
+        ObservationError, match=r"observation 'point_cloud': expected shape \(512, 3\), got \(10, 3\)"
+    ):
+        controller.act({"state": np.zeros(34), "point_cloud": np.zeros((10, 3))})
+    with pytest.raises(ObservationError, match=r"key 'state': expected an array of shape \(34,\), missing"):
+        controller.act({"point_cloud": np.zeros((512, 3))})
+
+
+def test_controller_same_actions_after_reset_and_traced_equals_eager(tmp_path):
+    from policies.grasp_policy.controller import load_controller
+
+    ckpt = _tiny_checkpoint(tmp_path)
+    obs = {"state": np.full(34, 0.1, np.float32), "point_cloud": np.random.default_rng(1).random((512, 3))}
+    fast, eager = (
+        load_controller(ckpt, "ensemble", seed=3),
+        load_controller(ckpt, "ensemble", seed=3, fast=False),
+    )
+    first = [fast.act(obs) for _ in range(3)]
+    fast.reset()
+    np.testing.assert_array_equal(first, [fast.act(obs) for _ in range(3)])
+    np.testing.assert_allclose(first, [eager.act(obs) for _ in range(3)], atol=1e-5)
+
+
+@pytest.mark.slow
+def test_rollout_policy_runs_an_episode(tmp_path):
+    from policies.grasp_policy.controller import load_controller
+    from policies.grasp_policy.rollout import rollout_policy
+
+    controller = load_controller(_tiny_checkpoint(tmp_path), "receding")
+    success, lift = rollout_policy(controller, "apple", "eval", 0, 0, max_seconds=0.5)
+    assert success is False and isinstance(lift, float)
+    assert controller.step == 15  # 0.5 s at 30 Hz

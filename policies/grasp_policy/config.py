@@ -53,7 +53,7 @@ class GraspPolicyConfig:
     num_train_timesteps: int = 100
     num_inference_steps: int = 10  # DDIM steps at deployment
     beta_schedule: str = "squaredcos_cap_v2"
-    prediction_type: str = "epsilon"
+    prediction_type: str = "sample"  # predict the clean chunk (as DP3 does); "epsilon" also works
     clip_sample: bool = True
     # training
     batch_size: int = 64

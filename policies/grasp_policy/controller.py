@@ -14,6 +14,7 @@ with the first state, as the training windows are padded at an episode's start.
 
 from __future__ import annotations
 
+import warnings
 from collections import deque
 from pathlib import Path
 
@@ -104,7 +105,8 @@ def trace_for_deployment(model: GraspPolicyModel) -> GraspPolicyModel:
         torch.zeros(1, dtype=torch.long),
         torch.zeros(1, cond_dim),
     )
-    with torch.no_grad():
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # TorchScript's deprecation and tracer notes; shapes are fixed
         traced = torch.jit.freeze(torch.jit.trace(unet.eval(), args))
     model.diffusion.unet = traced
     return model
