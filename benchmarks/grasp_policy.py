@@ -9,10 +9,13 @@
 * Training: steps, seconds, first / final loss of the checkpoint in ``--checkpoint`` (its
   ``config.json`` and ``loss.json``, as written by ``handroid train grasp``); the loss curve is
   copied to ``results/grasp_policy_loss.png``.
-* Success: the per-object table in ``--eval`` (``results.json`` files of
-  :func:`policies.grasp_policy.rollout.evaluate_policy` runs), if given.
+* Success: with ``--evaluate-trials N``, both deployment modes of ``--checkpoint`` are run on N
+  held-out poses per object (:func:`policies.grasp_policy.rollout.evaluate_policy`, 2 workers)
+  and written as ``results/grasp_policy_{ensemble,receding}/results.{json,md,png}``; folders
+  given with ``--eval`` (their ``results.json``) are read instead.
 
-    .venv/bin/python benchmarks/grasp_policy.py --checkpoint runs/grasp_dp [--eval DIR ...] [--repeats 5]
+    .venv/bin/python benchmarks/grasp_policy.py --checkpoint runs/grasp_dp [--evaluate-trials 10]
+        [--eval DIR ...] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import torch  # noqa: E402
 
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: E402, F401  (lerobot, imported quietly)
 from policies.grasp_policy.config import make_config  # noqa: E402
-from policies.grasp_policy.controller import trace_for_deployment  # noqa: E402
+from policies.grasp_policy.controller import MODES, trace_for_deployment  # noqa: E402
 from policies.grasp_policy.model import GraspPolicyModel  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -105,12 +108,31 @@ def training_figures(folder: Path) -> dict:
     }
 
 
+def evaluate(checkpoint: Path, mode: str, trials: int, workers: int) -> Path:
+    """Table-1 files of one deployment mode in ``results/grasp_policy_MODE``; returns the folder."""
+    from envs.objects import OBJECTS
+    from policies.grasp_eval import EvalResult, write_results
+    from policies.grasp_policy.rollout import evaluate_policy, success_counts
+
+    start = time.perf_counter()
+    runs = evaluate_policy(checkpoint, mode, list(OBJECTS), trials, seed=0, workers=workers)
+    result = EvalResult(f"diffusion-{mode}", 0, success_counts(runs))
+    out = RESULTS / f"grasp_policy_{mode}"
+    write_results(result, out)
+    lifts = {k: [round(lift, 3) for _, lift in v] for k, v in runs.items()}
+    (out / "lifts.json").write_text(json.dumps(lifts))
+    print(f"{mode}: {100 * result.average:.0f} % in {time.perf_counter() - start:.0f} s")
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=None, help="handroid train grasp --out folder")
     parser.add_argument(
         "--eval", type=Path, nargs="*", default=[], help="evaluation folders with results.json"
     )
+    parser.add_argument("--evaluate-trials", type=int, default=0, help="run both modes, N trials per object")
+    parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--skip-lerobot-default", action="store_true", help="skip the 512-1024-2048 baseline")
     args = parser.parse_args()
@@ -131,7 +153,10 @@ def main() -> None:
     }
     if args.checkpoint is not None:
         result["training"] = training_figures(args.checkpoint)
-    for folder in args.eval:
+    folders = list(args.eval)
+    if args.evaluate_trials and args.checkpoint is not None:
+        folders = [evaluate(args.checkpoint, mode, args.evaluate_trials, args.workers) for mode in MODES]
+    for folder in folders:
         data = json.loads((folder / "results.json").read_text())
         result.setdefault("success", {})[data["policy"]] = data
     RESULTS.mkdir(exist_ok=True)
