@@ -45,13 +45,13 @@ class GraspStrategy:
     face_aligned: bool = False  # approach along the object's yaw (boxes) or radially (round)
     approach: str = "side"  # "side" or "top" (module docstring)
     squeeze: float = 0.0  # top: squeeze axis, rad from the object's x axis
+    standoff: float = 0.12  # side: m back from the grasp along the palm normal while descending
 
 
 STRATEGIES: dict[str, GraspStrategy] = {
     "apple": GraspStrategy(height=0.045, lateral=0.05, leg_flex=(1.4, 1.1)),
     # Flat items: no strategy found yet that lifts them (the fingers meet the table first);
-    # the side grasp is tried on them and fails (see the results table). Glove box: too wide
-    # for the span between the thumb and the fingers; the side grasp fails on it too.
+    # the side grasp is tried on them and fails (see the results table).
     "band_aid": GraspStrategy(height=0.06, face_aligned=True),
     "canister": GraspStrategy(),
     "chip_tube": GraspStrategy(),
@@ -59,7 +59,17 @@ STRATEGIES: dict[str, GraspStrategy] = {
         approach="top", lateral=0.0175, leg_flex=(1.8, 0.9), arm_flex=(1.2, 0.3), thumb_flex=(1.5, 0.6, 0.3)
     ),
     "earphone": GraspStrategy(height=0.06, face_aligned=True),
-    "glove_box": GraspStrategy(face_aligned=True),
+    # Glove box: held by one end, the palm on the end face, the thumb and the middle / ring fingers
+    # wrapped round the two long side faces (the box is wider than the thumb-finger span across).
+    "glove_box": GraspStrategy(
+        face_aligned=True,
+        height=0.085,
+        lateral=0.03,
+        standoff=0.04,
+        leg_flex=(1.6, 0.8),
+        arm_flex=(0.0, 0.0),
+        thumb_flex=(1.6, 1.0, 0.3),
+    ),
     "sheep": GraspStrategy(
         approach="top",
         squeeze=np.pi / 2,
@@ -143,8 +153,8 @@ class GraspScript:
         grasp = np.array([where.x, where.y, s.height]) - normal * (TORSO_HALF[0] + depth + s.clearance)
         grasp = grasp + along * s.lateral
         self.waypoints = {
-            "approach": grasp - 0.12 * normal + [0, 0, 0.05],
-            "descend": grasp - 0.12 * normal,
+            "approach": grasp - s.standoff * normal + [0, 0, 0.05],
+            "descend": grasp - s.standoff * normal,
             "advance": grasp,
             "close": grasp,
             "lift": grasp + [0, 0, s.lift],
