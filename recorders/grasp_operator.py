@@ -162,11 +162,12 @@ class GraspScript:
         }
 
     def _plan_top(self, where: ObjectPlacement, obj, s: GraspStrategy) -> None:
-        psi = where.yaw + s.squeeze
-        psi = float(np.arctan2(np.sin(psi), np.cos(psi)))
-        psi = (
-            psi - np.pi if psi > np.pi / 2 else psi + np.pi if psi < -np.pi / 2 else psi
-        )  # thumb toward the base
+        # The squeeze axis is pi-periodic: take the hand yaw within pi/2 of the nominal one (the
+        # squeeze axis wrapped into (-pi/2, pi/2]) so that it varies continuously with the object's
+        # yaw over the workspace (one arm configuration family per object, not two).
+        nominal = float(np.arctan2(np.sin(2 * s.squeeze), np.cos(2 * s.squeeze))) / 2
+        nominal = nominal + np.pi if nominal <= -np.pi / 2 + 1e-9 else nominal
+        psi = nominal + float(np.arctan2(np.sin(2 * where.yaw), np.cos(2 * where.yaw))) / 2
         # Torso axes: x (palm normal) down, z (toward the thumb) toward the base along the squeeze axis.
         self.torso_rot = _rot_z(psi) @ np.column_stack([[0.0, 0, -1.0], [0, -1.0, 0], [-1.0, 0, 0]])
         along = self.torso_rot[:, 2]
