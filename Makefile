@@ -10,13 +10,13 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml plugins/lerobot_policy_handroid/pyproject.toml
 	@python="$$(scripts/find_python.sh)" || exit 1; \
 	echo "==> creating $(VENV) with $$python"; \
 	"$$python" -m venv $(VENV)
 	@echo "==> installing the toolkit and its dependencies (lerobot, torch, mujoco, ...)"
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet --progress-bar off -e ".[test]"
+	$(PY) -m pip install --quiet --progress-bar off -e ".[test]" -e plugins/lerobot_policy_handroid
 	@touch $(STAMP)
 
 demo: $(STAMP)

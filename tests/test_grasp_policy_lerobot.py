@@ -15,8 +15,6 @@ import pytest
 import torch
 from test_grasp_policy_common import make_dataset
 
-REPO = Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture(autouse=True)
 def one_thread():
@@ -99,33 +97,23 @@ def test_bad_features_named():
         cfg.validate_features()
 
 
-TRAINING_EXTRAS = os.environ.get("HANDROID_LEROBOT_TRAIN_PATH", "")
-"""Extra ``sys.path`` entry holding accelerate and wandb when they are not in the venv."""
-
-
 def _has_training_extras() -> bool:
-    sys.path[:0] = [TRAINING_EXTRAS] if TRAINING_EXTRAS else []
-    try:
-        return all(importlib.util.find_spec(m) is not None for m in ("accelerate", "wandb"))
-    finally:
-        if TRAINING_EXTRAS:
-            sys.path.remove(TRAINING_EXTRAS)
+    return all(importlib.util.find_spec(m) is not None for m in ("accelerate", "wandb"))
+
+
+def _has_plugin() -> bool:
+    return importlib.util.find_spec("lerobot_policy_handroid") is not None
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not _has_training_extras(), reason="lerobot[training] extras (accelerate, wandb) missing")
+@pytest.mark.skipif(not _has_plugin(), reason="plugins/lerobot_policy_handroid is not installed")
 def test_lerobot_train_runs_a_few_steps(tmp_path):
+    """The stock ``lerobot-train`` finds the policy type through the installed plugin
+    distribution (no Handroid import in the command)."""
     root = make_dataset(tmp_path, n_episodes=2, seconds=1.0)
-    code = (
-        "import policies.grasp_policy.configuration_handroid_grasp\n"
-        "from lerobot.scripts.lerobot_train import main\n"
-        "main()\n"
-    )
-    env = {
-        **os.environ,
-        "HF_HUB_OFFLINE": "1",
-        "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), TRAINING_EXTRAS])),
-    }
+    lerobot_train = Path(sys.executable).with_name("lerobot-train")
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
     args = [
         "--policy.type=handroid_grasp_diffusion",
         "--policy.preset=tiny",
@@ -142,7 +130,7 @@ def test_lerobot_train_runs_a_few_steps(tmp_path):
         "--wandb.enable=false",
     ]
     proc = subprocess.run(
-        [sys.executable, "-c", code, *args], env=env, cwd=REPO, capture_output=True, text=True, timeout=300
+        [str(lerobot_train), *args], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     saved = list((tmp_path / "out").rglob("model.safetensors"))
