@@ -14,7 +14,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--out", type=Path, required=True, help="output folder: weights, config, loss curve")
     p.add_argument("--config", default="default", help="preset: default (PointNet++), light (PointNet), tiny")
+    p.add_argument(
+        "--init",
+        type=Path,
+        default=None,
+        help="fine-tune this checkpoint folder (its config; --config is ignored)",
+    )
     p.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the preset's)")
+    p.add_argument("--lr", type=float, default=None, help="peak learning rate (default: the preset's)")
     p.add_argument("--batch-size", type=int, default=None)
     p.add_argument("--all-episodes", action="store_true", help="also train on episodes labelled failed")
     p.add_argument("--max-minutes", type=float, default=None, help="stop early and save after this long")
@@ -27,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _train(args: argparse.Namespace) -> int:
     from handroid_data.errors import HandroidError
     from policies.grasp_policy.config import make_config
-    from policies.grasp_policy.training import train
+    from policies.grasp_policy.training import finetune_config, train
 
     if args.steps is not None and args.steps < 1:
         raise HandroidError(f"--steps: expected an integer >= 1, got {args.steps}")
@@ -36,10 +43,15 @@ def _train(args: argparse.Namespace) -> int:
         overrides["steps"] = args.steps
     if args.batch_size is not None:
         overrides["batch_size"] = args.batch_size
+    if args.lr is not None:
+        overrides["lr"] = args.lr
     if args.all_episodes:
         overrides["successful_only"] = False
-    cfg = make_config(args.config, **overrides)
+    if args.init is not None:
+        cfg = finetune_config(args.init, **overrides)
+    else:
+        cfg = make_config(args.config, **overrides)
     max_seconds = None if args.max_minutes is None else 60.0 * args.max_minutes
-    summary = train(cfg, args.dataset, args.out, args.resume, not args.no_progress, max_seconds)
+    summary = train(cfg, args.dataset, args.out, args.resume, not args.no_progress, max_seconds, args.init)
     print(summary.line())
     return 0

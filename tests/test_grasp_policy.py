@@ -188,6 +188,16 @@ def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
     with pytest.raises(TrainingError, match=r"--resume: .* expected the same config"):
         train(make_config("tiny", steps=140, lr=1e-3), root, tmp_path / "run", resume=True, progress=False)
 
+    # fine-tuning starts from the checkpoint: its first losses are those of a trained model
+    from policies.grasp_policy.training import finetune_config
+
+    cfg = finetune_config(tmp_path / "run", steps=20, warmup_steps=1)
+    assert cfg.cloud_feature_dim == make_config("tiny").cloud_feature_dim and cfg.steps == 20
+    tuned = train(cfg, root, tmp_path / "tuned", progress=False, init=tmp_path / "run")
+    assert tuned.first_loss < summary.first_loss / 5, (tuned.line(), summary.line())
+    with pytest.raises(TrainingError, match=r"--init: .*expected a grasp-policy checkpoint"):
+        finetune_config(tmp_path / "missing")
+
 
 def _tiny_checkpoint(tmp_path):
     model = GraspPolicyModel(make_config("tiny"))

@@ -16,6 +16,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -112,6 +113,19 @@ def plot_loss(losses: list[float], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def finetune_config(init: Path, **overrides: Any) -> GraspPolicyConfig:
+    """The config of the checkpoint folder ``init`` with training ``overrides`` (steps, lr, ...)."""
+    saved = (
+        json.loads((Path(init) / CONFIG_FILE).read_text()) if (Path(init) / CONFIG_FILE).is_file() else None
+    )
+    if saved is None:
+        raise TrainingError(
+            f"--init: {init}: expected a grasp-policy checkpoint with {CONFIG_FILE}, not found"
+        )
+    saved.pop("extra", None)
+    return GraspPolicyConfig.from_dict({**saved, **overrides})
+
+
 def train(
     cfg: GraspPolicyConfig,
     dataset: Path,
@@ -119,11 +133,14 @@ def train(
     resume: bool = False,
     progress: bool = True,
     max_seconds: float | None = None,
+    init: Path | None = None,
 ) -> TrainSummary:
     """Train ``cfg.steps`` steps on the dataset at ``dataset``; write the results into ``out``.
 
     ``resume`` continues from ``out/checkpoints/last`` (same config required); ``max_seconds``
-    stops early (the schedule still assumes ``cfg.steps``) and saves what there is."""
+    stops early (the schedule still assumes ``cfg.steps``) and saves what there is. ``init`` is a
+    checkpoint folder to fine-tune: its weights and normaliser statistics are the start (``cfg``
+    must have its architecture, see :func:`finetune_config`)."""
     out = Path(out)
     state_path = out / "checkpoints" / "last" / STATE_FILE
     torch.manual_seed(cfg.seed)
@@ -140,7 +157,10 @@ def train(
         )
     frames, n_episodes = training_frames(ds, cfg.successful_only)
     model = GraspPolicyModel(cfg)
-    model.normalizer.set_stats(read_stats(dataset, cfg.min_range))
+    if init is not None:
+        model.load_state_dict(GraspPolicyModel.load(Path(init)).state_dict())
+    else:
+        model.normalizer.set_stats(read_stats(dataset, cfg.min_range))
     ema = copy.deepcopy(model).requires_grad_(False)
     optim = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.LambdaLR(optim, lambda s: lr_factor(s, cfg.warmup_steps, cfg.steps))
