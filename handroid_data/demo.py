@@ -3,9 +3,11 @@ operator, local folders, no network).
 
 Each stage is the CLI command a user would type, run in-process and echoed, so the demo is also
 a tour of the commands: model checks; scripted teleop grasp demonstrations recorded to MCAP and
-converted to a LeRobot dataset (and its training windows loaded); an evaluation on held-out
-poses with the results table and plot; Rerun recordings of one demonstration and one rollout; a
-walking reference planned and played open-loop.
+converted to a LeRobot dataset (and its training windows loaded); the diffusion grasp policy
+fine-tuned on that dataset from the shipped checkpoint (or trained from scratch when none is
+installed); the trained policy evaluated on held-out poses with the results table and plot;
+Rerun recordings of one demonstration and one rollout; a walking reference planned and played
+open-loop.
 """
 
 from __future__ import annotations
@@ -16,11 +18,17 @@ import time
 from pathlib import Path
 
 QUICK_OBJECTS = "wd40,chip_tube,sprayer"
+SHIPPED_POLICY = Path(__file__).resolve().parents[1] / "assets" / "policies" / "grasp_diffusion"
+"""The checkpoint that ships with the project (``handroid train grasp``, see the README)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, help="output folder (default: a new temporary folder)")
-    parser.add_argument("--quick", action="store_true", help=f"3 objects ({QUICK_OBJECTS}), fewer episodes")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"demonstrations of 3 objects ({QUICK_OBJECTS}), shorter training, 1 trial per object",
+    )
     parser.set_defaults(run=_run)
 
 
@@ -35,8 +43,8 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="handroid_demo_"))
     out.mkdir(parents=True, exist_ok=True)
     objects = ["--objects", QUICK_OBJECTS] if args.quick else []
-    per_object, trials = ("2", "2") if args.quick else ("5", "5")
-    grasp, evaluation, gait = out / "grasp", out / "eval", out / "gait"
+    per_object, trials = ("2", "1") if args.quick else ("3", "2")
+    grasp, policy, evaluation, gait = out / "grasp", out / "policy", out / "eval", out / "gait"
     start = time.perf_counter()
     ok = [_stage("1. the robot: spec vs MuJoCo models", ["model", "check"])]
     ok.append(
@@ -48,11 +56,20 @@ def _run(args: argparse.Namespace) -> int:
     )
     if ok[-1]:
         _show_windows(grasp / "dataset")
+    if SHIPPED_POLICY.is_dir():
+        title = f"3. the diffusion grasp policy fine-tuned on these demonstrations from {SHIPPED_POLICY.name}"
+        train = ["--init", str(SHIPPED_POLICY), "--steps", "60" if args.quick else "300", "--lr", "3e-4"]
+    else:
+        title = "3. the diffusion grasp policy trained on these demonstrations (no shipped checkpoint)"
+        train = ["--config", "light", "--steps", "200" if args.quick else "1500"]
+    ok.append(
+        _stage(title, ["train", "grasp", "--dataset", str(grasp / "dataset"), "--out", str(policy), *train])
+    )
     ok.append(
         _stage(
-            "3. evaluation on held-out object poses (Table 1 format), every rollout recorded",
-            ["eval", "grasp", "--policy", "scripted", "--trials", trials, *objects, "--seed", "1", "--record",
-             "--out", str(evaluation)],
+            "4. the trained policy on held-out object poses (Table 1 format), every rollout recorded",
+            ["eval", "grasp", "--policy", str(policy), "--mode", "ensemble", "--trials", trials,
+             "--seed", "1", "--record", "--out", str(evaluation)],
         )
     )  # fmt: skip
     demo_episode = next(iter(sorted((grasp / "episodes").glob("*.mcap"))), None)
@@ -61,26 +78,27 @@ def _run(args: argparse.Namespace) -> int:
         if episode is not None:
             ok.append(
                 _stage(
-                    f"4. Rerun recording of one {name}",
+                    f"5. Rerun recording of one {name}",
                     ["viz", str(episode), "--save", str(out / f"{name}.rrd")],
                 )
             )
     gait.mkdir(exist_ok=True)
     ok.append(
         _stage(
-            "5. a ZMP walking reference, planned with mink IK",
+            "6. a ZMP walking reference, planned with mink IK",
             ["gait", "plan", "--duration", "3" if args.quick else "6", "--out", str(gait / "walk.npz"),
              "--plot", str(gait / "walk.png")],
         )
     )  # fmt: skip
     ok.append(
-        _stage("6. ... played open-loop (the tracking baseline)", ["gait", "play", str(gait / "walk.npz")])
+        _stage("7. ... played open-loop (the tracking baseline)", ["gait", "play", str(gait / "walk.npz")])
     )
     failed = ok.count(False)
     print(f"\n== done in {time.perf_counter() - start:.0f} s, {failed} stage(s) failed. Outputs in {out}:")
     print(f"  demonstrations: {grasp / 'episodes'}   (handroid mcap info {demo_episode})")
     dataset = grasp / "dataset"
     print(f"  dataset:        {dataset}   (LeRobotDataset('local/handroid_grasp', root='{dataset}'))")
+    print(f"  policy:         {policy}   (loss curve {policy / 'loss.png'})")
     print(f"  results:        {evaluation / 'results.md'}, results.json, results.png")
     print(f"  Rerun:          rerun {out / 'demonstration.rrd'}   and   rerun {out / 'rollout.rrd'}")
     print(f"  gait:           {gait / 'walk.npz'}, {gait / 'walk.png'}")

@@ -46,13 +46,28 @@ class GraspStrategy:
     approach: str = "side"  # "side" or "top" (module docstring)
     squeeze: float = 0.0  # top: squeeze axis, rad from the object's x axis
     standoff: float = 0.12  # side: m back from the grasp along the palm normal while descending
+    tilt: float = 0.0  # top: rad the palm is pitched about its width, thumb end down
+    preshape: float = 0.0  # rad: descend pre-shaped, each flex1 this far open of closed (0: open hand)
 
 
 STRATEGIES: dict[str, GraspStrategy] = {
     "apple": GraspStrategy(height=0.045, lateral=0.05, leg_flex=(1.4, 1.1)),
     # Flat items: no strategy found yet that lifts them (the fingers meet the table first);
     # the side grasp is tried on them and fails (see the results table).
-    "band_aid": GraspStrategy(height=0.06, face_aligned=True),
+    # Flat box: from the top across its width, the palm pitched thumb-end down so the thumb
+    # reaches the near face low; the middle / ring fingers come down pre-shaped (hooked) beyond the
+    # far face and close on it (found by a kinematic search, then checked in simulation).
+    "band_aid": GraspStrategy(
+        approach="top",
+        squeeze=np.pi / 2,
+        tilt=0.442,
+        lateral=-0.005,
+        clearance=0.023,
+        thumb_flex=(0.8, 0.4, 0.32),
+        leg_flex=(1.75, 1.3),
+        arm_flex=(0.0, 0.0),
+        preshape=0.4,
+    ),
     "canister": GraspStrategy(),
     "chip_tube": GraspStrategy(),
     "cocoa_box": GraspStrategy(
@@ -89,8 +104,8 @@ PHASES = (("approach", 2.0), ("descend", 0.8), ("advance", 1.0), ("close", 1.0),
 DURATION = sum(d for _, d in PHASES)
 
 
-def hand_pose(s: GraspStrategy, closure: float) -> np.ndarray:
-    """Handroid joint targets (27,) for ``closure`` in [0, 1] of the strategy's closed hand."""
+def closed_pose(s: GraspStrategy, closure: float = 1.0) -> np.ndarray:
+    """Handroid joint targets (27,) for ``closure`` in [0, 1] from the open to the closed hand."""
     q = np.array(SPEC.default_pose("hand"))
     values = {
         "m3_flex1": s.leg_flex[0], "m4_flex1": s.leg_flex[0],
@@ -105,6 +120,21 @@ def hand_pose(s: GraspStrategy, closure: float) -> np.ndarray:
     for d in ("m2", "m3", "m4", "m5"):  # distal flexion follows the middle joint, as the retargeter couples
         q[SPEC.index(f"{d}_flex3")] = 0.8 * q[SPEC.index(f"{d}_flex2")]
     return q
+
+
+def hand_pose(s: GraspStrategy, progress: float) -> np.ndarray:
+    """Handroid joint targets (27,) along the grasp: ``progress`` 0 open, 1 pre-shaped (the closed
+    hand with every flex1 ``s.preshape`` rad open; the open hand when that is 0), 2 closed."""
+    opened, closed = closed_pose(s, 0.0), closed_pose(s)
+    pre = opened.copy()
+    if s.preshape > 0.0:
+        pre = closed.copy()
+        for d in ("m1", "m2", "m3", "m4", "m5"):
+            k = SPEC.index(f"{d}_flex1")
+            pre[k] = closed[k] - min(s.preshape, max(0.0, closed[k] - opened[k]))
+    if progress <= 1.0:
+        return opened + max(progress, 0.0) * (pre - opened)
+    return pre + min(progress - 1.0, 1.0) * (closed - pre)
 
 
 def _rot_z(angle: float) -> np.ndarray:
@@ -169,8 +199,10 @@ class GraspScript:
         nominal = nominal + np.pi if nominal <= -np.pi / 2 + 1e-9 else nominal
         psi = nominal + float(np.arctan2(np.sin(2 * where.yaw), np.cos(2 * where.yaw))) / 2
         # Torso axes: x (palm normal) down, z (toward the thumb) toward the base along the squeeze axis.
-        self.torso_rot = _rot_z(psi) @ np.column_stack([[0.0, 0, -1.0], [0, -1.0, 0], [-1.0, 0, 0]])
-        along = self.torso_rot[:, 2]
+        level = _rot_z(psi) @ np.column_stack([[0.0, 0, -1.0], [0, -1.0, 0], [-1.0, 0, 0]])
+        c, t = np.cos(s.tilt), np.sin(s.tilt)
+        self.torso_rot = level @ np.array([[c, 0.0, t], [0.0, 1.0, 0.0], [-t, 0.0, c]])
+        along = level[:, 2]  # horizontal, toward the thumb
         top = obj.height
         grasp = np.array([where.x, where.y, top + TORSO_HALF[0] + s.clearance]) + along * s.lateral
         self.waypoints = {
@@ -183,7 +215,7 @@ class GraspScript:
         }
 
     def flange_target(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """Flange position (m), rotation (3, 3) and hand closure at time ``t`` (s)."""
+        """Flange position (m), rotation (3, 3) and hand progress (:func:`hand_pose`) at ``t`` (s)."""
         t = t / self.tempo
         p_prev, r_prev = self._home_flange
         elapsed = 0.0
@@ -192,17 +224,17 @@ class GraspScript:
             if t <= elapsed + dur:
                 a = 0.5 - 0.5 * np.cos(np.pi * (t - elapsed) / dur)  # smooth start and stop
                 rot = _slerp(r_prev, self.flange_rot, a) if name == "approach" else self.flange_rot
-                return p_prev + a * (p - p_prev), rot, _closure(name, a)
+                return p_prev + a * (p - p_prev), rot, _progress(name, a)
             p_prev, r_prev, elapsed = p, self.flange_rot, elapsed + dur
-        return p_prev, self.flange_rot, 1.0
+        return p_prev, self.flange_rot, 2.0
 
     def __call__(self, t: float) -> OperatorCommand:
-        pos, rot, closure = self.flange_target(t)
+        pos, rot, progress = self.flange_target(t)
         home_pos, home_rot = self._home_flange
         wrist = np.eye(4)  # the operator's wrist moves as the flange should (R_bo = identity)
         wrist[:3, :3] = rot @ home_rot.T @ self._wrist0[:3, :3]
         wrist[:3, 3] = self._wrist0[:3, 3] + pos - home_pos
-        keypoints = self.retargeter.keypoints_from_robot(hand_pose(self.strategy, closure))
+        keypoints = self.retargeter.keypoints_from_robot(hand_pose(self.strategy, progress))
         return OperatorCommand(hand=keypoints, wrist=wrist)
 
 
@@ -214,8 +246,9 @@ def grasp_operator(
     return SyntheticOperator(script, rate=60.0, duration=DURATION * script.tempo, noise=0.0005, seed=seed)
 
 
-def _closure(phase: str, a: float) -> float:
-    return {"close": a, "lift": 1.0, "hold": 1.0}.get(phase, 0.0)
+def _progress(phase: str, a: float) -> float:
+    """The hand's progress: pre-shaped during the approach, closed during "close"."""
+    return {"approach": a, "close": 1.0 + a, "lift": 2.0, "hold": 2.0}.get(phase, 1.0)
 
 
 def _extent(vertices: np.ndarray, where: ObjectPlacement, direction: np.ndarray) -> float:

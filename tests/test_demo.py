@@ -5,8 +5,8 @@ import json
 import pytest
 from test_viz_common import Rrd
 
+from envs.objects import OBJECTS
 from handroid_data.cli import main
-from handroid_data.demo import QUICK_OBJECTS
 from handroid_data.episode_reader import EpisodeReader
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.window_loader import WindowDataset
@@ -25,7 +25,10 @@ def test_demo_quick(tmp_path, capsys):
     windows = WindowDataset(tmp_path / "grasp" / "dataset", n_obs=2, horizon=16)
     assert windows[0]["observation.point_cloud"].shape == (2, 512, 3)
     results = json.loads((tmp_path / "eval" / "results.json").read_text())
-    assert set(results["objects"]) == set(QUICK_OBJECTS.split(","))
+    assert set(results["objects"]) == set(OBJECTS) and results["policy"] == str(tmp_path / "policy")
+    assert (tmp_path / "policy" / "model.safetensors").is_file() and (
+        tmp_path / "policy" / "loss.png"
+    ).is_file()
     for name in ("demonstration", "rollout"):
         rrd = Rrd.read(tmp_path / f"{name}.rrd")
         assert rrd.n_recordings == 1 and any(e.startswith("/world/robot") for e in rrd.entities)
