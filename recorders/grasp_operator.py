@@ -52,9 +52,7 @@ class GraspStrategy:
 
 STRATEGIES: dict[str, GraspStrategy] = {
     "apple": GraspStrategy(height=0.045, lateral=0.05, leg_flex=(1.4, 1.1)),
-    # Flat items: no strategy found yet that lifts them (the fingers meet the table first);
-    # the side grasp is tried on them and fails (see the results table).
-    # Flat box: from the top across its width, the palm pitched thumb-end down so the thumb
+    # Flat items: from the top across the box, the palm pitched thumb-end down so the thumb
     # reaches the near face low; the middle / ring fingers come down pre-shaped (hooked) beyond the
     # far face and close on it (found by a kinematic search, then checked in simulation).
     "band_aid": GraspStrategy(
@@ -73,7 +71,16 @@ STRATEGIES: dict[str, GraspStrategy] = {
     "cocoa_box": GraspStrategy(
         approach="top", lateral=0.0175, leg_flex=(1.8, 0.9), arm_flex=(1.2, 0.3), thumb_flex=(1.5, 0.6, 0.3)
     ),
-    "earphone": GraspStrategy(height=0.06, face_aligned=True),
+    "earphone": GraspStrategy(
+        approach="top",
+        tilt=0.442,
+        lateral=-0.001,
+        clearance=0.023,
+        thumb_flex=(0.8, 0.4, 0.32),
+        leg_flex=(1.75, 1.3),
+        arm_flex=(0.0, 0.0),
+        preshape=0.4,
+    ),
     # Glove box: held by one end, the palm on the end face, the thumb and the middle / ring fingers
     # wrapped round the two long side faces (the box is wider than the thumb-finger span across).
     "glove_box": GraspStrategy(
