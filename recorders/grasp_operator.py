@@ -51,7 +51,7 @@ class GraspStrategy:
 
 
 STRATEGIES: dict[str, GraspStrategy] = {
-    "apple": GraspStrategy(height=0.045, lateral=0.05, leg_flex=(1.4, 1.1)),
+    "apple": GraspStrategy(height=0.045, lateral=0.05, leg_flex=(1.4, 1.1), standoff=0.08),
     # Flat items: from the top across the box, the palm pitched thumb-end down so the thumb
     # reaches the near face low; the middle / ring fingers come down pre-shaped (hooked) beyond the
     # far face and close on it (found by a kinematic search, then checked in simulation).
@@ -66,7 +66,7 @@ STRATEGIES: dict[str, GraspStrategy] = {
         arm_flex=(0.0, 0.0),
         preshape=0.4,
     ),
-    "canister": GraspStrategy(),
+    "canister": GraspStrategy(leg_flex=(1.4, 1.1), standoff=0.08),
     "chip_tube": GraspStrategy(),
     "cocoa_box": GraspStrategy(
         approach="top", lateral=0.0175, leg_flex=(1.8, 0.9), arm_flex=(1.2, 0.3), thumb_flex=(1.5, 0.6, 0.3)
