@@ -171,6 +171,7 @@ def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
 
     root = make_dataset(tmp_path, n_episodes=2, seconds=2.0)
     kw = {"lr": 3e-3, "prediction_type": "sample", "checkpoint_every": 60, "ema_decay": 0.9}
+    kw["relative_actions"] = False  # absolute targets: memorised fastest, the machinery is what is tested
     summary = train(make_config("tiny", steps=120, **kw), root, tmp_path / "run", progress=False)
     assert summary.steps == 120 and summary.episodes == 2
     assert summary.final_loss * 10 <= summary.first_loss, summary.line()
@@ -260,3 +261,25 @@ def test_rollout_policy_runs_an_episode(tmp_path):
     success, lift = rollout_policy(controller, "apple", "eval", 0, 0, max_seconds=0.5)
     assert success is False and isinstance(lift, float)
     assert controller.step == 15  # 0.5 s at 30 Hz
+
+
+def test_relative_action_stats_cover_every_window_offset(tmp_path):
+    """The statistics of ``action[t + k] - state[t]`` equal a brute-force pass over the windows
+    (padded windows included), and the model's targets are those offsets."""
+    from handroid_data.window_loader import WindowDataset, collate_windows
+    from policies.grasp_policy.training import relative_action_stats
+
+    cfg = make_config("tiny")
+    root = make_dataset(tmp_path, n_episodes=2, seconds=1.0)
+    ds = WindowDataset(root, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
+    frames = np.arange(len(ds))
+    stats = relative_action_stats(ds, frames, cfg)
+    offsets = np.concatenate(
+        [np.asarray(ds[i]["action"]) - np.asarray(ds[i]["observation.state"])[-1] for i in frames]
+    )
+    np.testing.assert_allclose(stats["min"], offsets.min(0), atol=1e-6)
+    np.testing.assert_allclose(stats["max"], offsets.max(0), atol=1e-6)
+    model = GraspPolicyModel(cfg)
+    batch = collate_windows([ds[0], ds[5]])
+    expected = batch["action"] - batch["observation.state"][:, -1:]
+    torch.testing.assert_close(model.action_target(batch["observation.state"], batch["action"]), expected)

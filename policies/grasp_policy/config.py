@@ -55,6 +55,10 @@ class GraspPolicyConfig:
     beta_schedule: str = "squaredcos_cap_v2"
     prediction_type: str = "sample"  # predict the clean chunk (as DP3 does); "epsilon" also works
     clip_sample: bool = True
+    # actions as offsets from the current state (arm 7 + Handroid 27 in both); their min-max
+    # statistics come from the training windows. Absolute targets span every object's arm
+    # configuration, so their normalised errors are centimetres at the hand.
+    relative_actions: bool = True
     # training
     batch_size: int = 64
     lr: float = 1e-3

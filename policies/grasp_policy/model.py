@@ -43,9 +43,16 @@ class GraspPolicyModel(nn.Module):
         ``observation.state (B, n_obs, S)``, ``observation.point_cloud (B, n_obs, N, 3)``,
         ``action (B, horizon, A)``, ``action_is_pad (B, horizon)``."""
         states = self.normalizer.normalize_state(batch[STATE].float())
-        actions = self.normalizer.normalize_action(batch[ACTION].float())
+        actions = self.normalizer.normalize_action(self.action_target(batch[STATE], batch[ACTION]))
         cloud = batch[CLOUD][:, -1].float()
         return self.diffusion.loss(states, cloud, actions, batch.get(f"{ACTION}_is_pad"), generator)
+
+    def action_target(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """What the network models for raw ``actions (B, T, A)`` given raw ``states (B, n_obs,
+        S)``: the actions themselves, or with ``relative_actions`` their offsets from the
+        current (last) state."""
+        actions = actions.float()
+        return actions - states[:, -1:, :].float() if self.cfg.relative_actions else actions
 
     @torch.no_grad()
     def predict_chunk(
@@ -57,7 +64,8 @@ class GraspPolicyModel(nn.Module):
             self.normalizer.normalize_state(states.float()), cloud.float(), generator
         )
         start = self.cfg.n_obs - 1
-        return self.normalizer.unnormalize_action(actions[:, start : start + self.cfg.n_action])
+        chunk = self.normalizer.unnormalize_action(actions[:, start : start + self.cfg.n_action])
+        return chunk + states[:, -1:, :].float() if self.cfg.relative_actions else chunk
 
     def save(self, folder: Path, extra: dict[str, Any] | None = None) -> None:
         """Write ``config.json`` and ``model.safetensors`` into ``folder`` (each atomically)."""

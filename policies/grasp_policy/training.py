@@ -27,7 +27,7 @@ from handroid_data.errors import HandroidError
 from handroid_data.window_loader import WindowDataset, collate_windows
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.model import CONFIG_FILE, GraspPolicyModel
-from policies.grasp_policy.normalizer import read_stats
+from policies.grasp_policy.normalizer import ACTION, read_stats, widened_stats
 
 STATE_FILE = "training_state.pt"
 
@@ -69,6 +69,19 @@ def training_frames(ds: WindowDataset, successful_only: bool) -> tuple[np.ndarra
                 "labelled true with successful_only, found none"
             )
     return np.flatnonzero(np.isin(episodes, keep)), int(keep.size)
+
+
+def relative_action_stats(ds: WindowDataset, frames: np.ndarray, cfg: GraspPolicyConfig) -> dict:
+    """Min / max (rad / m) of ``action[t + k] - state[t]`` over the training ``frames`` and every
+    offset ``k`` of a window (indices clamped to the episode, as the windows are padded)."""
+    state, action = ds.arrays["observation.state"], ds.arrays["action"]
+    start, end = ds.episode_start[frames], ds.episode_end[frames] - 1
+    lo = np.full(cfg.action_dim, np.inf)
+    hi = np.full(cfg.action_dim, -np.inf)
+    for k in range(1 - cfg.n_obs, cfg.horizon + 1 - cfg.n_obs):
+        diff = action[np.clip(frames + k, start, end)] - state[frames]
+        lo, hi = np.minimum(lo, diff.min(0)), np.maximum(hi, diff.max(0))
+    return {"min": lo, "max": hi}
 
 
 def lr_factor(step: int, warmup: int, total: int) -> float:
@@ -160,7 +173,10 @@ def train(
     if init is not None:
         model.load_state_dict(GraspPolicyModel.load(Path(init)).state_dict())
     else:
-        model.normalizer.set_stats(read_stats(dataset, cfg.min_range))
+        stats = read_stats(dataset, cfg.min_range)
+        if cfg.relative_actions:
+            stats = widened_stats({**stats, ACTION: relative_action_stats(ds, frames, cfg)}, cfg.min_range)
+        model.normalizer.set_stats(stats)
     ema = copy.deepcopy(model).requires_grad_(False)
     optim = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.LambdaLR(optim, lambda s: lr_factor(s, cfg.warmup_steps, cfg.steps))
