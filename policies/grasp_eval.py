@@ -81,13 +81,14 @@ def evaluate(
             )
         if mode not in MODES:
             raise HandroidError(f"--mode: expected one of {list(MODES)}, got {mode!r}")
-        if record:
-            raise HandroidError(
-                "--record: rollouts of trained policies are not recorded yet; use --policy scripted"
-            )
         from policies.grasp_policy.rollout import evaluate_policy
 
-        results = evaluate_policy(policy, mode, objects, trials, seed=seed, workers=workers)
+        episodes = out / "episodes" if record else None
+        if episodes is not None:
+            episodes.mkdir(exist_ok=True)
+        results = evaluate_policy(
+            policy, mode, objects, trials, seed=seed, workers=workers, record_dir=episodes
+        )
         counts = {k: (sum(ok for ok, _ in results[k]), len(results[k])) for k in objects}
         name = f"{Path(policy).name} ({mode})"
     result = EvalResult(name, seed, counts)

@@ -47,7 +47,7 @@ def test_success_needs_the_lift_held_for_two_seconds():
     assert done and monitor.max_lift == pytest.approx(0.12)
 
 
-@pytest.mark.parametrize("key", ["wd40", "chip_tube"])
+@pytest.mark.parametrize("key", ["wd40", "chip_tube", "band_aid", "glove_box"])  # side, flat, end grasps
 def test_scripted_operator_grasps_through_the_teleop_recorder(tmp_path, key):
     result = record_trial(key, "collect", 0, 0, str(tmp_path))
     assert result.success, f"{key}: lifted only {result.max_lift:.3f} m"

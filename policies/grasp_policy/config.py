@@ -55,10 +55,10 @@ class GraspPolicyConfig:
     beta_schedule: str = "squaredcos_cap_v2"
     prediction_type: str = "sample"  # predict the clean chunk (as DP3 does); "epsilon" also works
     clip_sample: bool = True
-    # actions as offsets from the current state (arm 7 + Handroid 27 in both); their min-max
-    # statistics come from the training windows. Absolute targets span every object's arm
-    # configuration, so their normalised errors are centimetres at the hand.
-    relative_actions: bool = True
+    # actions as offsets from the current state (arm 7 + Handroid 27 in both), their min-max
+    # statistics from the training windows; off by default: on the 100 demonstrations it scored
+    # 2 % (temporal ensembling) against 33 % for absolute joint targets.
+    relative_actions: bool = False
     # training
     batch_size: int = 64
     lr: float = 1e-3
@@ -102,6 +102,7 @@ class GraspPolicyConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> GraspPolicyConfig:
+        data = {"relative_actions": False, **data}  # saved before the field existed: absolute actions
         names = {f.name: f for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - set(names))
         if unknown:

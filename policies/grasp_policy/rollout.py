@@ -14,25 +14,52 @@ from pathlib import Path
 
 import numpy as np
 
+from handroid_data.episode_writer import EpisodeWriter
 from policies.grasp_policy.controller import GraspController, load_controller
 
 
 def rollout_policy(
-    controller: GraspController, key: str, stage: str, seed: int, trial: int, max_seconds: float = 12.0
+    controller: GraspController,
+    key: str,
+    stage: str,
+    seed: int,
+    trial: int,
+    max_seconds: float = 12.0,
+    writer: EpisodeWriter | None = None,
 ) -> tuple[bool, float]:
     """One episode of object ``key`` at trial ``trial`` of ``stage`` ("collect" / "eval") under
-    ``seed``; returns (success, maximum lift above rest in m). The controller is reset first."""
+    ``seed``; returns (success, maximum lift above rest in m). The controller is reset first.
+    With ``writer``, every control step is logged like a teleop recording (joint states and
+    commands of the hand and the arm, object pose and cloud, flange pose) plus the outcome."""
     from envs.grasp_env import GraspEnv
 
     env = GraspEnv(objects=[key], max_seconds=max_seconds, stage=stage)
     obs, _ = env.reset(options={"object": key, "trial": trial, "seed": seed})
     controller.reset()
-    success, lift = False, 0.0
+    success, lift, t = False, 0.0, 0.0
     while True:
-        obs, _, terminated, truncated, info = env.step(controller.act(obs))
+        action = controller.act(obs)
+        if writer is not None:
+            _log_step(writer, env, obs, action)
+        obs, _, terminated, truncated, info = env.step(action)
         success, lift = bool(info["success"]), float(info["max_lift"])
+        t = env.robot.read_state().time
         if terminated or truncated:
+            if writer is not None:
+                writer.log_event(t, "success", success=success, max_lift=round(lift, 4))
             return success, lift
+
+
+def _log_step(writer: EpisodeWriter, env, obs: dict, action: np.ndarray) -> None:
+    state = env.robot.read_state()
+    t = state.time
+    writer.log_joint_states(t, state.position, state.velocity, state.effort)
+    writer.log_arm_joint_states(t, state.arm_position, state.arm_velocity, state.arm_effort)
+    writer.log_joint_commands(t, action[7:])
+    writer.log_arm_joint_commands(t, action[:7])
+    writer.log_pose("/object/pose", t, obs["object_pose"][:3], obs["object_pose"][3:])
+    writer.log_pose("/ee/pose", t, obs["ee_pose"][:3], obs["ee_pose"][3:])
+    writer.log_points(t, obs["point_cloud"])
 
 
 _WORKER: dict[str, GraspController] = {}
@@ -45,9 +72,19 @@ def _init_worker(path: str, mode: str, seed: int) -> None:
     _WORKER["controller"] = load_controller(path, mode, seed)
 
 
-def _run(job: tuple[str, str, int, int, float]) -> tuple[str, int, bool, float]:
-    key, stage, seed, trial, max_seconds = job
-    success, lift = rollout_policy(_WORKER["controller"], key, stage, seed, trial, max_seconds)
+def _run(job: tuple[str, str, int, int, float, str | None]) -> tuple[str, int, bool, float]:
+    key, stage, seed, trial, max_seconds, out_dir = job
+    controller = _WORKER["controller"]
+    if out_dir is None:
+        success, lift = rollout_policy(controller, key, stage, seed, trial, max_seconds)
+        return key, trial, success, lift
+    from handroid_data.episode_writer import EpisodeMetadata
+    from recorders.grasp_demos import task_text
+
+    path = Path(out_dir) / f"{key}_{trial:03d}.mcap"
+    meta = EpisodeMetadata(embodiment="hand", task=task_text(key), object=key, source="policy", seed=seed)
+    with EpisodeWriter(path, meta, overwrite=True) as writer:
+        success, lift = rollout_policy(controller, key, stage, seed, trial, max_seconds, writer)
     return key, trial, success, lift
 
 
@@ -60,9 +97,12 @@ def evaluate_policy(
     workers: int = 2,
     stage: str = "eval",
     max_seconds: float = 12.0,
+    record_dir: Path | None = None,
 ) -> dict[str, list[tuple[bool, float]]]:
-    """``{object: [(success, max_lift m), ...]}`` over ``trials`` trials per object."""
-    jobs = [(k, stage, seed, t, max_seconds) for k in objects for t in range(trials)]
+    """``{object: [(success, max_lift m), ...]}`` over ``trials`` trials per object; with
+    ``record_dir`` each rollout is also written there as ``<object>_<trial>.mcap``."""
+    out_dir = None if record_dir is None else str(record_dir)
+    jobs = [(k, stage, seed, t, max_seconds, out_dir) for k in objects for t in range(trials)]
     out: dict[str, list[tuple[bool, float]]] = {k: [] for k in objects}
     if workers <= 1:
         _init_worker(str(path), mode, seed)
