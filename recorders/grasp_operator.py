@@ -50,37 +50,29 @@ class GraspStrategy:
     preshape: float = 0.0  # rad: descend pre-shaped, each flex1 this far open of closed (0: open hand)
 
 
+FLAT_BOX = GraspStrategy(
+    approach="top",
+    tilt=0.442,
+    clearance=0.023,
+    thumb_flex=(0.8, 0.4, 0.32),
+    leg_flex=(1.75, 1.3),
+    arm_flex=(0.0, 0.0),
+    preshape=0.4,
+)
+"""Flat boxes from the top: the palm pitched thumb-end down so the short thumb reaches the near
+face low; the long middle / ring fingers come down pre-shaped (hooked) beyond the far face and
+close on it (found by a kinematic search over palm pose and finger angles, checked in simulation)."""
+
 STRATEGIES: dict[str, GraspStrategy] = {
     "apple": GraspStrategy(height=0.045, lateral=0.05, leg_flex=(1.4, 1.1), standoff=0.08),
-    # Flat items: from the top across the box, the palm pitched thumb-end down so the thumb
-    # reaches the near face low; the middle / ring fingers come down pre-shaped (hooked) beyond the
-    # far face and close on it (found by a kinematic search, then checked in simulation).
-    "band_aid": GraspStrategy(
-        approach="top",
-        squeeze=np.pi / 2,
-        tilt=0.442,
-        lateral=-0.005,
-        clearance=0.023,
-        thumb_flex=(0.8, 0.4, 0.32),
-        leg_flex=(1.75, 1.3),
-        arm_flex=(0.0, 0.0),
-        preshape=0.4,
-    ),
+    # Flat items: the flat-box grasp (FLAT_BOX) across the band aid's width, along the earphone case.
+    "band_aid": replace(FLAT_BOX, squeeze=np.pi / 2, lateral=-0.005),
     "canister": GraspStrategy(leg_flex=(1.4, 1.1), standoff=0.08),
     "chip_tube": GraspStrategy(),
     "cocoa_box": GraspStrategy(
         approach="top", lateral=0.0175, leg_flex=(1.8, 0.9), arm_flex=(1.2, 0.3), thumb_flex=(1.5, 0.6, 0.3)
     ),
-    "earphone": GraspStrategy(
-        approach="top",
-        tilt=0.442,
-        lateral=-0.001,
-        clearance=0.023,
-        thumb_flex=(0.8, 0.4, 0.32),
-        leg_flex=(1.75, 1.3),
-        arm_flex=(0.0, 0.0),
-        preshape=0.4,
-    ),
+    "earphone": replace(FLAT_BOX, lateral=-0.001),
     # Glove box: held by one end, the palm on the end face, the thumb and the middle / ring fingers
     # wrapped round the two long side faces (the box is wider than the thumb-finger span across).
     "glove_box": GraspStrategy(
