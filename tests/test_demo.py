@@ -25,7 +25,7 @@ def test_demo_quick(tmp_path, capsys):
     windows = WindowDataset(tmp_path / "grasp" / "dataset", n_obs=2, horizon=16)
     assert windows[0]["observation.point_cloud"].shape == (2, 512, 3)
     results = json.loads((tmp_path / "eval" / "results.json").read_text())
-    assert set(results["objects"]) == set(OBJECTS) and results["policy"] == str(tmp_path / "policy")
+    assert set(results["objects"]) == set(OBJECTS) and results["policy"] == "policy (ensemble)"
     assert (tmp_path / "policy" / "model.safetensors").is_file() and (
         tmp_path / "policy" / "loss.png"
     ).is_file()

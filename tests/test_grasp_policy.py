@@ -279,7 +279,7 @@ def test_relative_action_stats_cover_every_window_offset(tmp_path):
     )
     np.testing.assert_allclose(stats["min"], offsets.min(0), atol=1e-6)
     np.testing.assert_allclose(stats["max"], offsets.max(0), atol=1e-6)
-    model = GraspPolicyModel(cfg)
+    model = GraspPolicyModel(make_config("tiny", relative_actions=True))
     batch = collate_windows([ds[0], ds[5]])
     expected = batch["action"] - batch["observation.state"][:, -1:]
     torch.testing.assert_close(model.action_target(batch["observation.state"], batch["action"]), expected)
