@@ -36,16 +36,16 @@ def rollout_policy(
     env = GraspEnv(objects=[key], max_seconds=max_seconds, stage=stage)
     obs, _ = env.reset(options={"object": key, "trial": trial, "seed": seed})
     controller.reset()
-    success, lift, t = False, 0.0, 0.0
+    success, lift = False, 0.0
     while True:
         action = controller.act(obs)
         if writer is not None:
             _log_step(writer, env, obs, action)
         obs, _, terminated, truncated, info = env.step(action)
         success, lift = bool(info["success"]), float(info["max_lift"])
-        t = env.robot.read_state().time
         if terminated or truncated:
             if writer is not None:
+                t = env.robot.read_state().time
                 writer.log_event(t, "success", success=success, max_lift=round(lift, 4))
             return success, lift
 
