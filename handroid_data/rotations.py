@@ -32,3 +32,24 @@ def rotation_vector(q: np.ndarray) -> np.ndarray:
     angle = 2.0 * np.arctan2(sin_half, q[..., :1])
     scale = np.where(sin_half > 1e-12, angle / np.maximum(sin_half, 1e-12), 2.0)
     return vec * scale
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` of wxyz quaternions ``(..., 4)`` (normalised here)."""
+    q = np.asarray(q, np.float64)
+    w, x, y, z = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
+    rows = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
+    """The unit wxyz quaternion (4,) of a rotation matrix (3, 3) (mujoco's ``mju_mat2Quat``)."""
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, np.float64).reshape(9))
+    return q

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
 from envs.arm_ik import ArmIK, IKResult
+from handroid_data.rotations import matrix_to_quat, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -31,18 +31,6 @@ class Workspace:
 
     def clip(self, p: np.ndarray) -> np.ndarray:
         return np.clip(p, self.lower, self.upper)
-
-
-def _quat(rot: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot).reshape(9))
-    return q
-
-
-def _mat(quat: np.ndarray) -> np.ndarray:
-    m = np.zeros(9)
-    mujoco.mju_quat2Mat(m, np.asarray(quat, dtype=float))
-    return m.reshape(3, 3)
 
 
 @dataclass
@@ -66,7 +54,7 @@ class WristMapper:
         """Start following: remember the wrist pose (4, 4) and the flange pose at ``arm_q`` (7,)."""
         self._w0 = np.array(wrist, dtype=float)
         pos, quat = self.ik.flange_pose(arm_q)
-        self._e0_pos, self._e0_rot = pos, _mat(quat)
+        self._e0_pos, self._e0_rot = pos, quat_to_matrix(quat)
         self.q = np.array(arm_q, dtype=float)
 
     def target(self, wrist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -78,7 +66,7 @@ class WristMapper:
         delta_r = wrist[:3, :3] @ self._w0[:3, :3].T
         pos = self.workspace.clip(self._e0_pos + self.motion_scale * r_bo @ delta_p)
         rot = r_bo @ delta_r @ r_bo.T @ self._e0_rot
-        return pos, _quat(rot)
+        return pos, matrix_to_quat(rot)
 
     def solve(self, wrist: np.ndarray) -> tuple[IKResult, np.ndarray, np.ndarray]:
         """IK for the wrist pose, warm-started from the last solution: (result, target pos, quat)."""
