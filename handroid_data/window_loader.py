@@ -186,6 +186,21 @@ class WindowDataset(torch.utils.data.Dataset):
         stamp_path.write_text(json.dumps(stamp))
         return out
 
+    def add_array(self, key: str, values: np.ndarray, like: str) -> None:
+        """Serve a derived per-frame array ``values (frames, ...)`` as ``key``, windowed (and
+        padded) as the existing key ``like`` is, e.g. a quantity computed from ``action``."""
+        values = np.asarray(values)
+        if key in self.arrays:
+            raise DatasetFormatError(f"WindowDataset.add_array: key {key!r} exists already")
+        if like not in self.arrays or len(values) != len(self):
+            raise DatasetFormatError(
+                f"WindowDataset.add_array {key!r}: expected {len(self)} frames windowed like an existing "
+                f"key, got {len(values)} frames like {like!r}"
+            )
+        self.arrays[key] = values
+        if like in self.delta_indices:
+            self.delta_indices[key] = self.delta_indices[like]
+
     @property
     def delta_timestamps(self) -> dict[str, list[float]]:
         """The ``delta_timestamps`` that make ``LeRobotDataset`` return these windows (s)."""
