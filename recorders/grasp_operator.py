@@ -172,6 +172,9 @@ class GraspScript:
         self.flange_rot = self.torso_rot @ MOUNT_MAT.T
         self._home_flange = _home_flange()
         self._wrist0 = np.eye(4)
+        offset = self.flange_rot @ np.array(MOUNT_POS)
+        self._points = [self.waypoints[name] - offset for name, _ in PHASES]
+        self._reach_velocity = _reach_velocities(self._home_flange[0], self._points[:3])
 
     def _plan_side(self, where: ObjectPlacement, obj, s: GraspStrategy) -> None:
         psi = where.yaw if s.face_aligned else float(np.arctan2(where.y, where.x))
@@ -214,18 +217,34 @@ class GraspScript:
         }
 
     def flange_target(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """Flange position (m), rotation (3, 3) and hand progress (:func:`hand_pose`) at ``t`` (s)."""
+        """Flange position (m), rotation (3, 3) and hand progress (:func:`hand_pose`) at ``t`` (s).
+
+        The reach (approach, descend, advance) is one smooth path through the waypoints that
+        only comes to rest at the grasp, as a person's reach does: a cubic Hermite curve per
+        phase whose velocity at the two intermediate waypoints is the Catmull-Rom tangent
+        projected onto the next segment (so the last segment is a straight line into the grasp
+        and nothing overshoots it). The wrist turns and the hand pre-shapes during the
+        approach; close, lift and hold start and end at rest."""
         t = t / self.tempo
-        p_prev, r_prev = self._home_flange
-        elapsed = 0.0
-        for name, dur in PHASES:
-            p = self.waypoints[name] - self.flange_rot @ np.array(MOUNT_POS)
+        elapsed, start = 0.0, self._home_flange[0]
+        for i, (name, dur) in enumerate(PHASES):
+            end = self._points[i]
             if t <= elapsed + dur:
-                a = 0.5 - 0.5 * np.cos(np.pi * (t - elapsed) / dur)  # smooth start and stop
-                rot = _slerp(r_prev, self.flange_rot, a) if name == "approach" else self.flange_rot
-                return p_prev + a * (p - p_prev), rot, _progress(name, a)
-            p_prev, r_prev, elapsed = p, self.flange_rot, elapsed + dur
-        return p_prev, self.flange_rot, 2.0
+                a = (t - elapsed) / dur
+                if i < len(self._reach_velocity) - 1:
+                    v0, v1 = self._reach_velocity[i], self._reach_velocity[i + 1]
+                    pos = _hermite(start, end, v0 * dur, v1 * dur, a)
+                else:
+                    pos = start + (0.5 - 0.5 * np.cos(np.pi * a)) * (end - start)
+                smooth = 0.5 - 0.5 * np.cos(np.pi * a)
+                rot = (
+                    _slerp(self._home_flange[1], self.flange_rot, smooth)
+                    if name == "approach"
+                    else self.flange_rot
+                )
+                return pos, rot, _progress(name, smooth)
+            start, elapsed = end, elapsed + dur
+        return start, self.flange_rot, 2.0
 
     def __call__(self, t: float) -> OperatorCommand:
         pos, rot, progress = self.flange_target(t)
@@ -243,6 +262,31 @@ def grasp_operator(
     """A hand source that performs the grasp of ``where`` (ends after the hold)."""
     script = GraspScript(where, strategy, seed)
     return SyntheticOperator(script, rate=60.0, duration=DURATION * script.tempo, noise=0.0005, seed=seed)
+
+
+REACH_PHASES = 3  # approach, descend, advance: one path, at rest only at its ends
+
+
+def _reach_velocities(home: np.ndarray, points: list[np.ndarray]) -> list[np.ndarray]:
+    """Flange velocities (m per s of script time) at home and at the reach's waypoints: zero at
+    both ends; at an intermediate waypoint the Catmull-Rom tangent projected onto the next
+    segment (never backwards)."""
+    knots = [home, *points]
+    times = np.cumsum([0.0] + [d for _, d in PHASES[:REACH_PHASES]])
+    out = [np.zeros(3)]
+    for i in range(1, len(knots) - 1):
+        tangent = (knots[i + 1] - knots[i - 1]) / (times[i + 1] - times[i - 1])
+        seg = knots[i + 1] - knots[i]
+        u = seg / max(float(np.linalg.norm(seg)), 1e-9)
+        out.append(max(0.0, float(tangent @ u)) * u)
+    return [*out, np.zeros(3)]
+
+
+def _hermite(p0: np.ndarray, p1: np.ndarray, m0: np.ndarray, m1: np.ndarray, s: float) -> np.ndarray:
+    """Cubic Hermite point at ``s`` in [0, 1] between ``p0`` and ``p1`` with end tangents
+    ``m0``, ``m1`` (already scaled by the segment's duration)."""
+    s2, s3 = s * s, s * s * s
+    return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1
 
 
 def _progress(phase: str, a: float) -> float:
