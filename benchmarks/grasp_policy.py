@@ -1,11 +1,12 @@
 """The grasp diffusion policy's figures: inference per chunk, training time and loss, success.
 
 * Inference: milliseconds per action chunk on one CPU thread, DDIM with 10 steps, batch 1,
-  for this policy (PointNet++ and PointNet encoders; eager and as the deployment controller
-  runs it, U-Net traced) and, in the same run and interleaved, lerobot's ``DiffusionPolicy``
-  with its default config (512-1024-2048 U-Net, horizon 64) and with 128-256-512, fed the same
-  input sizes: the 34-D state and the 512 x 3 cloud flattened into
-  ``observation.environment_state`` (1,536-D). Medians over ``--repeats`` calls.
+  for this policy (PointNet++ and PointNet encoders, flange action space; eager and as the
+  deployment controller runs it, U-Net traced; the joint action space for comparison; and the
+  flange space's IK, once per control step, not per chunk) and, in the same run and
+  interleaved, lerobot's ``DiffusionPolicy`` with its default config (512-1024-2048 U-Net,
+  horizon 64) and with 128-256-512, fed the same input sizes: the 34-D state and the 512 x 3
+  cloud flattened into ``observation.environment_state`` (1,536-D). Medians over ``--repeats`` calls.
 * Training: steps, seconds, first / final loss of the checkpoint in ``--checkpoint`` (its
   ``config.json`` and ``loss.json``, as written by ``handroid train grasp``); the loss curve is
   copied to ``results/grasp_policy_loss.png``.
@@ -31,6 +32,7 @@ from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
+import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: E402, F401  (lerobot, imported quietly)
@@ -42,12 +44,29 @@ RESULTS = Path(__file__).resolve().parent / "results"
 STATE_DIM, N_POINTS, DDIM_STEPS = 34, 512, 10
 
 
-def ours(name: str, traced: bool):
-    model = GraspPolicyModel(make_config(name, num_inference_steps=DDIM_STEPS)).eval()
+def ours(name: str, traced: bool, action_space: str = "flange"):
+    cfg = make_config(name, num_inference_steps=DDIM_STEPS, action_space=action_space)
+    model = GraspPolicyModel(cfg).eval()
     model = trace_for_deployment(model) if traced else model
     states = torch.zeros(1, model.cfg.n_obs, STATE_DIM)
     cloud = torch.rand(1, N_POINTS, 3) * 0.1 + torch.tensor([0.45, -0.05, 0.0])
-    return lambda: model.predict_chunk(states, cloud)
+    flange = torch.tensor([[0.45, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]]).expand(1, cfg.n_obs, 9)
+    return lambda: model.predict_chunk(states, cloud, None, flange)
+
+
+def flange_ik():
+    """One control step's IK of the flange action space (the deployed controller's extra cost)."""
+    from handroid_data.arm_spec import ARM_HOME
+    from policies.grasp_policy.flange_space import FlangeIK, flange_targets
+
+    ik = FlangeIK()
+    target = np.concatenate([flange_targets(np.array(ARM_HOME)[None] + 0.05)[0], np.zeros(27)])
+
+    def step():
+        ik.reset()
+        ik.joint_action(target)
+
+    return step
 
 
 def lerobot_diffusion(down_dims: tuple[int, ...] | None):
@@ -141,7 +160,9 @@ def main() -> None:
     fns = {
         "ours_pointnet2_eager": ours("default", False),
         "ours_pointnet2_deployed": ours("default", True),
+        "ours_pointnet2_joint_space_deployed": ours("default", True, "joint"),
         "ours_pointnet_deployed": ours("light", True),
+        "flange_ik_per_control_step": flange_ik(),
         "lerobot_diffusion_128_256_512": lerobot_diffusion((128, 256, 512)),
     }
     if not args.skip_lerobot_default:

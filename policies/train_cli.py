@@ -20,6 +20,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="fine-tune this checkpoint folder (its config; --config is ignored)",
     )
+    p.add_argument(
+        "--action-space",
+        choices=("flange", "joint"),
+        default=None,
+        help="arm targets as flange poses relative to the object, or as joint angles (default: the preset's)",
+    )
     p.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the preset's)")
     p.add_argument("--lr", type=float, default=None, help="peak learning rate (default: the preset's)")
     p.add_argument("--batch-size", type=int, default=None)
@@ -47,6 +53,10 @@ def _train(args: argparse.Namespace) -> int:
         overrides["lr"] = args.lr
     if args.all_episodes:
         overrides["successful_only"] = False
+    if args.action_space is not None:
+        if args.init is not None:
+            raise HandroidError("--action-space: expected none with --init (the checkpoint's is used)")
+        overrides["action_space"] = args.action_space
     if args.init is not None:
         cfg = finetune_config(args.init, **overrides)
     else:

@@ -50,12 +50,13 @@ def test_encoders_and_noise_model_shapes():
     for name in ("tiny", "light"):
         cfg = make_config(name)
         model = GraspDiffusion(cfg)
-        states, cloud = torch.zeros(3, cfg.n_obs, cfg.state_dim), torch.rand(3, cfg.n_points, 3)
+        assert (cfg.net_state_dim, cfg.net_action_dim) == (43, 36)  # flange space: + flange pose
+        states, cloud = torch.zeros(3, cfg.n_obs, cfg.net_state_dim), torch.rand(3, cfg.n_points, 3)
         cond = model.condition(states, cloud)
         assert cond.shape == (3, cfg.cloud_feature_dim + 3 + cfg.proprio_feature_dim)
-        out = model.unet(torch.zeros(3, cfg.horizon, cfg.action_dim), torch.tensor([0, 5, 99]), cond)
-        assert out.shape == (3, cfg.horizon, cfg.action_dim)
-        assert model.sample(states, cloud, num_steps=2).shape == (3, cfg.horizon, cfg.action_dim)
+        out = model.unet(torch.zeros(3, cfg.horizon, 36), torch.tensor([0, 5, 99]), cond)
+        assert out.shape == (3, cfg.horizon, 36)
+        assert model.sample(states, cloud, num_steps=2).shape == (3, cfg.horizon, 36)
     with pytest.raises(GraspConfigError, match=r"cloud: expected shape \(B, 512, 3\), got \(3, 100, 3\)"):
         model.condition(states, torch.zeros(3, 100, 3))
 
@@ -63,8 +64,8 @@ def test_encoders_and_noise_model_shapes():
 def test_loss_averages_over_unpadded_steps_only():
     cfg = make_config("tiny", prediction_type="epsilon")
     model = GraspDiffusion(cfg)
-    states, cloud = torch.zeros(2, cfg.n_obs, cfg.state_dim), torch.rand(2, cfg.n_points, 3)
-    actions = torch.rand(2, cfg.horizon, cfg.action_dim) * 2 - 1
+    states, cloud = torch.zeros(2, cfg.n_obs, cfg.net_state_dim), torch.rand(2, cfg.n_points, 3)
+    actions = torch.rand(2, cfg.horizon, cfg.net_action_dim) * 2 - 1
     pad = torch.zeros(2, cfg.horizon, dtype=torch.bool)
     pad[0, 10:] = True
     loss = model.loss(states, cloud, actions, pad, torch.Generator().manual_seed(1))
@@ -128,16 +129,18 @@ def test_save_load_round_trip_gives_identical_actions(tmp_path):
     cfg = make_config("tiny")
     model = GraspPolicyModel(cfg).eval()
     stats = {
-        k: {"min": -np.ones(34), "max": np.linspace(0.5, 2.0, 34)} for k in ("observation.state", "action")
+        k: {"min": -np.ones(n), "max": np.linspace(0.5, 2.0, n)}
+        for k, n in (("observation.state", cfg.net_state_dim), ("action", cfg.net_action_dim))
     }
     model.normalizer.set_stats(widened_stats(stats, 1e-3))
     model.save(tmp_path / "ckpt")
     loaded = GraspPolicyModel.load(tmp_path / "ckpt")
     states = torch.rand(1, cfg.n_obs, cfg.state_dim)
     cloud = torch.rand(1, cfg.n_points, 3) * 0.1 + torch.tensor([0.5, 0.0, 0.05])
-    a = model.predict_chunk(states, cloud, torch.Generator().manual_seed(7))
-    b = loaded.predict_chunk(states, cloud, torch.Generator().manual_seed(7))
-    assert a.shape == (1, cfg.n_action, cfg.action_dim)
+    flange = torch.rand(1, cfg.n_obs, 9)
+    a = model.predict_chunk(states, cloud, torch.Generator().manual_seed(7), flange)
+    b = loaded.predict_chunk(states, cloud, torch.Generator().manual_seed(7), flange)
+    assert a.shape == (1, cfg.n_action, cfg.net_action_dim)
     assert torch.equal(a, b)
     with pytest.raises(CheckpointError, match=r"expected a grasp-policy checkpoint with config.json"):
         GraspPolicyModel.load(tmp_path)
@@ -145,11 +148,13 @@ def test_save_load_round_trip_gives_identical_actions(tmp_path):
 
 def test_window_batches_have_masks_and_successful_only(tmp_path):
     from handroid_data.window_loader import WindowDataset
-    from policies.grasp_policy.training import TrainingError, training_frames
+    from policies.grasp_policy.training import TrainingError, add_flange_arrays, training_frames
 
     root = make_dataset(tmp_path, n_episodes=2, seconds=1.0, failed=(1,))
     ds = WindowDataset(root, 2, 16, action_offset=-1)
+    add_flange_arrays(ds)
     batch = ds.get_batch([0, len(ds) - 1])
+    assert batch["action.flange"].shape == (2, 16, 9) and batch["observation.flange"].shape == (2, 2, 9)
     assert batch["observation.state"].shape == (2, 2, 34)
     assert batch["observation.point_cloud"].shape == (2, 2, 512, 3)
     assert batch["action"].shape == (2, 16, 34)
@@ -171,7 +176,6 @@ def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
 
     root = make_dataset(tmp_path, n_episodes=2, seconds=2.0)
     kw = {"lr": 3e-3, "prediction_type": "sample", "checkpoint_every": 60, "ema_decay": 0.9}
-    kw["relative_actions"] = False  # absolute targets: memorised fastest, the machinery is what is tested
     summary = train(make_config("tiny", steps=120, **kw), root, tmp_path / "run", progress=False)
     assert summary.steps == 120 and summary.episodes == 2
     assert summary.final_loss * 10 <= summary.first_loss, summary.line()
@@ -201,7 +205,7 @@ def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
 
 
 def _tiny_checkpoint(tmp_path):
-    model = GraspPolicyModel(make_config("tiny"))
+    model = GraspPolicyModel(make_config("tiny", action_space="joint"))
     stats = {k: {"min": -np.ones(34), "max": np.ones(34)} for k in ("observation.state", "action")}
     model.normalizer.set_stats(widened_stats(stats, 1e-3))
     model.save(tmp_path / "ckpt")
@@ -263,23 +267,101 @@ def test_rollout_policy_runs_an_episode(tmp_path):
     assert controller.step == 15  # 0.5 s at 30 Hz
 
 
-def test_relative_action_stats_cover_every_window_offset(tmp_path):
-    """The statistics of ``action[t + k] - state[t]`` equal a brute-force pass over the windows
-    (padded windows included), and the model's targets are those offsets."""
-    from handroid_data.window_loader import WindowDataset, collate_windows
-    from policies.grasp_policy.training import relative_action_stats
+def test_flange_space_fk_ik_round_trip():
+    """Flange targets of arm joint targets, turned back by the controller's IK (warm-started
+    nearby, as at control rate), command the same flange pose; 6-D rotations decode exactly."""
+    from envs.arm_ik import ArmIK
+    from handroid_data.arm_spec import ARM_HOME
+    from policies.grasp_policy.flange_space import (
+        FlangeIK,
+        flange_features,
+        flange_targets,
+        matrix_from_rot6d,
+    )
 
-    cfg = make_config("tiny")
+    q = np.array(ARM_HOME) + np.array([0.3, 0.2, -0.1, 0.25, 0.1, -0.2, 0.4])
+    target = flange_targets(q[None])[0]
+    ik = FlangeIK()
+    ik.reset(q + 0.05)
+    hand = np.linspace(0.0, 1.0, 27)
+    joint = ik.joint_action(np.concatenate([target, hand]))
+    assert joint.shape == (34,)
+    np.testing.assert_array_equal(joint[7:], hand)
+    np.testing.assert_allclose(flange_targets(joint[None, :7])[0], target, atol=2e-4)
+    pos, quat = ArmIK().flange_pose(q)
+    r6 = flange_features(np.concatenate([pos, quat]))[3:]
+    np.testing.assert_allclose(matrix_from_rot6d(r6)[:, :2], r6.reshape(2, 3).T, atol=1e-12)
+    noisy = matrix_from_rot6d(r6 + 0.01 * np.arange(6))
+    np.testing.assert_allclose(noisy.T @ noisy, np.eye(3), atol=1e-12)
+
+
+def test_flange_space_targets_are_relative_to_the_current_cloud_and_stats_cover_every_window(tmp_path):
+    """In flange space the modelled positions are the commanded flange positions minus the
+    current frame's cloud centre, the proprio input gains the measured flange pose, and the
+    normaliser's statistics equal a brute-force pass over every window (padded ones included)."""
+    from handroid_data.window_loader import DatasetFormatError, WindowDataset, collate_windows
+    from policies.grasp_policy.flange_space import flange_targets
+    from policies.grasp_policy.training import add_flange_arrays, training_frames, window_stats
+
+    cfg = make_config("tiny", action_space="flange")
+    assert (cfg.net_state_dim, cfg.net_action_dim) == (43, 36)
     root = make_dataset(tmp_path, n_episodes=2, seconds=1.0)
     ds = WindowDataset(root, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
-    frames = np.arange(len(ds))
-    stats = relative_action_stats(ds, frames, cfg)
-    offsets = np.concatenate(
-        [np.asarray(ds[i]["action"]) - np.asarray(ds[i]["observation.state"])[-1] for i in frames]
+    add_flange_arrays(ds)
+    with pytest.raises(DatasetFormatError, match=r"key 'action.flange' exists already"):
+        ds.add_array("action.flange", np.zeros((len(ds), 9)), "action")
+    with pytest.raises(DatasetFormatError, match=r"expected \d+ frames windowed like an existing key, got 3"):
+        ds.add_array("action.other", np.zeros((3, 9)), "action")
+    model = GraspPolicyModel(cfg)
+    batch = collate_windows([ds[0], ds[20]])
+    centre = batch["observation.point_cloud"][:, -1].mean(dim=1)
+    net = model.network_action(batch["action"], centre, batch["action.flange"])
+    flange = flange_targets(batch["action"][1, :, :7].numpy())
+    np.testing.assert_allclose(net[1, :, :3].numpy() + centre[1].numpy(), flange[:, :3], atol=1e-5)
+    np.testing.assert_allclose(net[1, :, 3:9].numpy(), flange[:, 3:], atol=1e-5)
+    torch.testing.assert_close(net[..., 9:], batch["action"][..., 7:])
+    states = model.network_state(batch["observation.state"], centre, batch["observation.flange"])
+    assert states.shape == (2, cfg.n_obs, 43)
+    ee = batch["observation.ee_pose"][..., :3] - centre[:, None]
+    torch.testing.assert_close(states[..., 34:37], ee)
+
+    frames, _ = training_frames(ds, successful_only=False)
+    stats = window_stats(model, ds, frames)
+    each = [
+        model.network_action(b["action"], b["observation.point_cloud"][:, -1].mean(1), b["action.flange"])
+        for b in (collate_windows([ds[int(i)]]) for i in frames)
+    ]
+    each = torch.cat([e.reshape(-1, 36) for e in each]).numpy()
+    wide = widened_stats(
+        {"observation.state": stats["observation.state"], "action": {"min": each.min(0), "max": each.max(0)}},
+        cfg.min_range,
     )
-    np.testing.assert_allclose(stats["min"], offsets.min(0), atol=1e-6)
-    np.testing.assert_allclose(stats["max"], offsets.max(0), atol=1e-6)
-    model = GraspPolicyModel(make_config("tiny", relative_actions=True))
-    batch = collate_windows([ds[0], ds[5]])
-    expected = batch["action"] - batch["observation.state"][:, -1:]
-    torch.testing.assert_close(model.action_target(batch["observation.state"], batch["action"]), expected)
+    np.testing.assert_allclose(stats["action"]["min"], wide["action"]["min"], atol=1e-5)
+    np.testing.assert_allclose(stats["action"]["max"], wide["action"]["max"], atol=1e-5)
+    with pytest.raises(GraspConfigError, match=r"action_space 'flange': expected flange targets"):
+        model.network_action(batch["action"], centre, None)
+    with pytest.raises(GraspConfigError, match=r"action_space: expected one of \['joint', 'flange'\]"):
+        make_config("tiny", action_space="cartesian")
+
+
+@pytest.mark.slow
+def test_flange_space_policy_trains_and_drives_the_arm_through_ik(tmp_path):
+    """A tiny flange-space policy trains a few steps and, deployed, commands arm joint targets
+    whose flange pose is the ensembled flange target (the IK closes the loop)."""
+    from policies.grasp_policy.controller import ObservationError, load_controller
+    from policies.grasp_policy.rollout import rollout_policy
+    from policies.grasp_policy.training import train
+
+    root = make_dataset(tmp_path, n_episodes=2, seconds=1.0)
+    train(
+        make_config("tiny", action_space="flange", steps=5, successful_only=False),
+        root,
+        tmp_path / "run",
+        progress=False,
+    )
+    controller = load_controller(tmp_path / "run", "ensemble")
+    assert controller.ik is not None
+    success, _ = rollout_policy(controller, "apple", "eval", 0, 0, max_seconds=0.3)
+    assert success is False and controller.step == 9
+    with pytest.raises(ObservationError, match=r"key 'ee_pose': expected an array of shape \(7,\), missing"):
+        controller.act({"state": np.zeros(34), "point_cloud": np.zeros((512, 3))})

@@ -14,6 +14,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from handroid_data.errors import HandroidError
+from policies.grasp_policy.flange_space import ARM_DOF, FLANGE_DIM
+
+ACTION_SPACES = ("joint", "flange")
 
 
 class GraspConfigError(HandroidError):
@@ -55,10 +58,11 @@ class GraspPolicyConfig:
     beta_schedule: str = "squaredcos_cap_v2"
     prediction_type: str = "sample"  # predict the clean chunk (as DP3 does); "epsilon" also works
     clip_sample: bool = True
-    # actions as offsets from the current state (arm 7 + Handroid 27 in both), their min-max
-    # statistics from the training windows; off by default: on the 100 demonstrations it scored
-    # 2 % (temporal ensembling) against 33 % for absolute joint targets.
-    relative_actions: bool = False
+    # "flange": the network models the flange pose the arm's joint targets command, relative to
+    # the object cloud's centre (:mod:`policies.grasp_policy.flange_space`), turned back into
+    # joint targets by IK at deployment; "joint": the seven arm joint targets themselves. On the
+    # 100 demonstrations: 70 % against 30 % on 20 held-out poses (temporal ensembling).
+    action_space: str = "flange"
     # training
     batch_size: int = 64
     lr: float = 1e-3
@@ -81,6 +85,11 @@ class GraspPolicyConfig:
             raise GraspConfigError(
                 f"GraspPolicyConfig.encoder: expected 'pointnet2' or 'pointnet', got {self.encoder!r}"
             )
+        if self.action_space not in ACTION_SPACES:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.action_space: expected one of {list(ACTION_SPACES)}, "
+                f"got {self.action_space!r}"
+            )
         if self.n_action > self.horizon - self.n_obs + 1:
             raise GraspConfigError(
                 f"GraspPolicyConfig.n_action: expected <= horizon - n_obs + 1 = "
@@ -97,12 +106,26 @@ class GraspPolicyConfig:
                 "GraspPolicyConfig.sa_*: expected sa_centres, sa_radii, sa_neighbours, sa_mlps of one length"
             )
 
+    @property
+    def net_state_dim(self) -> int:
+        """Per-frame proprioceptive input of the network: the state, plus the flange pose (9) in
+        flange space."""
+        return self.state_dim + (FLANGE_DIM if self.action_space == "flange" else 0)
+
+    @property
+    def net_action_dim(self) -> int:
+        """What the network models per step: the action, or in flange space the flange pose (9)
+        in place of the seven arm joints."""
+        return self.action_dim + (FLANGE_DIM - ARM_DOF if self.action_space == "flange" else 0)
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> GraspPolicyConfig:
-        data = {"relative_actions": False, **data}  # saved before the field existed: absolute actions
+        # checkpoints saved before a field existed: its old behaviour ("relative_actions" was removed)
+        saved = {k: v for k, v in data.items() if k != "relative_actions"}
+        data = {"action_space": "joint", **saved}
         names = {f.name: f for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - set(names))
         if unknown:

@@ -59,7 +59,7 @@ class HandroidGraspDiffusionConfig(PreTrainedConfig):
             "min_range": self.min_range,
             "state_dim": state_dim,
             "action_dim": action_dim,
-            "relative_actions": False,  # lerobot's processors normalise the absolute action
+            "action_space": "joint",  # lerobot's processors normalise the dataset's joint-space action
         }
         if self.encoder is not None:
             overrides["encoder"] = self.encoder

@@ -9,7 +9,9 @@ chunks into steps:
 * ``"receding"``: predict a chunk, execute its ``n_action`` steps, predict again.
 
 The proprioceptive history holds the last ``n_obs`` states; at the first step it is filled
-with the first state, as the training windows are padded at an episode's start.
+with the first state, as the training windows are padded at an episode's start. A policy in
+the flange action space also reads ``ee_pose`` (7,), ensembles flange-space chunks and turns
+the executed flange target into arm joint targets with IK (:class:`FlangeIK`).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import torch
 
 from handroid_data.errors import HandroidError
 from policies.grasp_policy.ensembling import TemporalEnsembler
+from policies.grasp_policy.flange_space import ARM_DOF, FlangeIK, flange_features
 from policies.grasp_policy.model import GraspPolicyModel
 
 MODES = ("ensemble", "receding")
@@ -40,8 +43,9 @@ class GraspController:
             raise HandroidError(f"controller mode: expected one of {list(MODES)}, got {mode!r}")
         self.model, self.mode, self.seed = model.eval(), mode, seed
         cfg = model.cfg
-        self.ensembler = TemporalEnsembler(cfg.n_action, cfg.action_dim, decay)
-        self.history: deque[np.ndarray] = deque(maxlen=cfg.n_obs)
+        self.ensembler = TemporalEnsembler(cfg.n_action, cfg.net_action_dim, decay)
+        self.ik = FlangeIK() if cfg.action_space == "flange" else None
+        self.history: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=cfg.n_obs)
         self.queue: deque[np.ndarray] = deque()
         self.generator = torch.Generator()
         self.step = 0
@@ -54,10 +58,14 @@ class GraspController:
         self.ensembler.reset()
         self.generator.manual_seed(self.seed)
         self.step = 0
+        if self.ik is not None:
+            self.ik.reset()
 
-    def _check(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+    def _check(self, obs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cfg = self.model.cfg
-        expected = {"state": (cfg.state_dim,), "point_cloud": (cfg.n_points, 3)}
+        expected = {"state": (cfg.state_dim,), "point_cloud": (cfg.n_points, 3), "ee_pose": (7,)}
+        if self.ik is None:
+            obs = {**obs, "ee_pose": np.array([0.0, 0, 0, 1, 0, 0, 0])}  # unused in joint space
         out = []
         for key, shape in expected.items():
             if key not in obs:
@@ -68,21 +76,25 @@ class GraspController:
             if value.shape != shape:
                 raise ObservationError(f"observation {key!r}: expected shape {shape}, got {value.shape}")
             out.append(value)
-        return out[0], out[1]
+        return out[0], out[1], out[2]
 
     def predict_chunk(self, cloud: np.ndarray) -> np.ndarray:
-        """The chunk ``(n_action, action_dim)`` from the current history and ``cloud``."""
-        states = torch.from_numpy(np.stack(self.history))[None]
-        chunk = self.model.predict_chunk(states, torch.from_numpy(cloud)[None], self.generator)
+        """The chunk ``(n_action, net_action_dim)`` from the current history and ``cloud``."""
+        states = torch.from_numpy(np.stack([s for s, _ in self.history]))[None]
+        flange = torch.from_numpy(np.stack([f for _, f in self.history]))[None]
+        chunk = self.model.predict_chunk(states, torch.from_numpy(cloud)[None], self.generator, flange)
         return chunk[0].numpy().astype(np.float64)
 
     def act(self, obs: dict) -> np.ndarray:
         """Joint targets ``(action_dim,)`` (rad / m) for this control step."""
-        state, cloud = self._check(obs)
+        state, cloud, ee_pose = self._check(obs)
+        frame = (state, flange_features(ee_pose).astype(np.float32))
         if not self.history:
-            self.history.extend([state] * self.history.maxlen)
+            self.history.extend([frame] * self.history.maxlen)
+            if self.ik is not None:
+                self.ik.reset(state[:ARM_DOF])
         else:
-            self.history.append(state)
+            self.history.append(frame)
         if self.mode == "ensemble":
             self.ensembler.add(self.step, self.predict_chunk(cloud))
             action = self.ensembler.action(self.step)
@@ -91,7 +103,7 @@ class GraspController:
                 self.queue.extend(self.predict_chunk(cloud))
             action = self.queue.popleft()
         self.step += 1
-        return action
+        return action if self.ik is None else self.ik.joint_action(action)
 
 
 def trace_for_deployment(model: GraspPolicyModel) -> GraspPolicyModel:
@@ -101,7 +113,7 @@ def trace_for_deployment(model: GraspPolicyModel) -> GraspPolicyModel:
     unet = model.diffusion.unet
     cond_dim = unet.down[0][0].film[1].in_features - cfg.step_embed_dim
     args = (
-        torch.zeros(1, cfg.horizon, cfg.action_dim),
+        torch.zeros(1, cfg.horizon, cfg.net_action_dim),
         torch.zeros(1, dtype=torch.long),
         torch.zeros(1, cond_dim),
     )

@@ -19,9 +19,10 @@ from policies.grasp_policy.unet import ConditionalUnet1D
 
 
 class GraspDiffusion(nn.Module):
-    """Noise model and schedules. Shapes: states ``(B, n_obs, state_dim)`` normalised; cloud
+    """Noise model and schedules. Shapes: states ``(B, n_obs, net_state_dim)`` normalised; cloud
     ``(B, n_points, 3)`` base frame (m), the current frame's; actions ``(B, horizon,
-    action_dim)`` normalised, the first at frame ``t - n_obs + 1``."""
+    net_action_dim)`` normalised, the first at frame ``t - n_obs + 1`` (see
+    :attr:`GraspPolicyConfig.net_action_dim`)."""
 
     def __init__(self, cfg: GraspPolicyConfig):
         super().__init__()
@@ -30,7 +31,12 @@ class GraspDiffusion(nn.Module):
         self.proprio_encoder = ProprioEncoder(cfg)
         cond_dim = self.cloud_encoder.out_dim + 3 + self.proprio_encoder.out_dim
         self.unet = ConditionalUnet1D(
-            cfg.action_dim, cond_dim, tuple(cfg.down_dims), cfg.kernel_size, cfg.n_groups, cfg.step_embed_dim
+            cfg.net_action_dim,
+            cond_dim,
+            tuple(cfg.down_dims),
+            cfg.kernel_size,
+            cfg.n_groups,
+            cfg.step_embed_dim,
         )
         self.register_buffer("center_ref", torch.tensor(cfg.cloud_center_ref, dtype=torch.float32))
         schedule = {
@@ -51,7 +57,7 @@ class GraspDiffusion(nn.Module):
     def condition(self, states: torch.Tensor, cloud: torch.Tensor) -> torch.Tensor:
         """Global condition ``(B, cond_dim)``: cloud feature, cloud centre, proprio feature."""
         cfg = self.cfg
-        self._check("states", states, (cfg.n_obs, cfg.state_dim))
+        self._check("states", states, (cfg.n_obs, cfg.net_state_dim))
         self._check("cloud", cloud, (cfg.n_points, 3))
         centre = cloud.mean(dim=1)
         local = (cloud - centre[:, None, :]) / cfg.cloud_scale
@@ -67,7 +73,7 @@ class GraspDiffusion(nn.Module):
         generator: torch.Generator | None = None,
     ) -> torch.Tensor:
         """DDPM noise-prediction MSE, padded action steps left out."""
-        self._check("actions", actions, (self.cfg.horizon, self.cfg.action_dim))
+        self._check("actions", actions, (self.cfg.horizon, self.cfg.net_action_dim))
         cond = self.condition(states, cloud)
         b = actions.shape[0]
         noise = torch.randn(actions.shape, generator=generator, device=actions.device, dtype=actions.dtype)
@@ -91,9 +97,9 @@ class GraspDiffusion(nn.Module):
         generator: torch.Generator | None = None,
         num_steps: int | None = None,
     ) -> torch.Tensor:
-        """DDIM sampling of normalised actions ``(B, horizon, action_dim)``."""
+        """DDIM sampling of normalised actions ``(B, horizon, net_action_dim)``."""
         cond = self.condition(states, cloud)
-        shape = (states.shape[0], self.cfg.horizon, self.cfg.action_dim)
+        shape = (states.shape[0], self.cfg.horizon, self.cfg.net_action_dim)
         x = torch.randn(shape, generator=generator, device=states.device, dtype=states.dtype)
         scheduler = self.sample_scheduler
         scheduler.set_timesteps(num_steps or self.cfg.num_inference_steps)

@@ -133,12 +133,12 @@ class PointNetEncoder(nn.Module):
 
 
 class ProprioEncoder(nn.Module):
-    """MLP over the normalised proprioceptive history ``(B, n_obs, state_dim)`` -> ``(B, out_dim)``."""
+    """MLP over the normalised proprioceptive history ``(B, n_obs, net_state_dim)`` -> ``(B, out_dim)``."""
 
     def __init__(self, cfg: GraspPolicyConfig):
         super().__init__()
         self.net = nn.Sequential(
-            nn.Linear(cfg.n_obs * cfg.state_dim, cfg.proprio_hidden),
+            nn.Linear(cfg.n_obs * cfg.net_state_dim, cfg.proprio_hidden),
             nn.Mish(),
             nn.Linear(cfg.proprio_hidden, cfg.proprio_hidden),
             nn.Mish(),

@@ -1,7 +1,9 @@
 """Min-max normalisation of states and actions to [-1, 1], with lerobot's formula.
 
-Statistics come from a dataset's ``meta/stats.json`` (``observation.state`` and ``action``:
-``min`` / ``max`` per joint, rad or m). Joints that never move in the demonstrations (held
+Statistics are ``min`` / ``max`` per dimension (rad or m) of ``observation.state`` and
+``action``: from a dataset's ``meta/stats.json`` (the LeRobot wrapper) or, for the native
+model, from the training windows of whatever it models (see
+:func:`policies.grasp_policy.training.window_stats`). Joints that never move in the demonstrations (held
 fingers, the slides) have ``max == min``; lerobot would divide by 1e-8 there, so any
 deviation at deployment would blow up. :func:`widened_stats` first widens every range to at
 least ``min_range`` about its centre; the same widened statistics feed lerobot's
@@ -9,9 +11,6 @@ least ``min_range`` about its centre; the same widened statistics feed lerobot's
 """
 
 from __future__ import annotations
-
-import json
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -37,19 +36,6 @@ def widened_stats(stats: dict, min_range: float) -> dict[str, dict[str, np.ndarr
         centre, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, min_range / 2)
         out[key] = {"min": (centre - half).astype(np.float32), "max": (centre + half).astype(np.float32)}
     return out
-
-
-def read_stats(root: Path, min_range: float) -> dict[str, dict[str, np.ndarray]]:
-    """The widened state/action statistics of the dataset at ``root``."""
-    path = Path(root) / "meta" / "stats.json"
-    try:
-        stats = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise StatsError(f"{path}: expected a LeRobot dataset's stats.json ({e})") from None
-    try:
-        return widened_stats(stats, min_range)
-    except StatsError as e:
-        raise StatsError(f"{path}: {e}") from None
 
 
 class MinMaxNormalizer(nn.Module):

@@ -26,8 +26,9 @@ from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.window_loader import WindowDataset, collate_windows
 from policies.grasp_policy.config import GraspPolicyConfig
-from policies.grasp_policy.model import CONFIG_FILE, GraspPolicyModel
-from policies.grasp_policy.normalizer import ACTION, read_stats, widened_stats
+from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
+from policies.grasp_policy.model import CLOUD, CONFIG_FILE, FLANGE_ACTION, FLANGE_STATE, GraspPolicyModel
+from policies.grasp_policy.normalizer import ACTION, STATE, widened_stats
 
 STATE_FILE = "training_state.pt"
 
@@ -71,17 +72,40 @@ def training_frames(ds: WindowDataset, successful_only: bool) -> tuple[np.ndarra
     return np.flatnonzero(np.isin(episodes, keep)), int(keep.size)
 
 
-def relative_action_stats(ds: WindowDataset, frames: np.ndarray, cfg: GraspPolicyConfig) -> dict:
-    """Min / max (rad / m) of ``action[t + k] - state[t]`` over the training ``frames`` and every
-    offset ``k`` of a window (indices clamped to the episode, as the windows are padded)."""
-    state, action = ds.arrays["observation.state"], ds.arrays["action"]
-    start, end = ds.episode_start[frames], ds.episode_end[frames] - 1
-    lo = np.full(cfg.action_dim, np.inf)
-    hi = np.full(cfg.action_dim, -np.inf)
-    for k in range(1 - cfg.n_obs, cfg.horizon + 1 - cfg.n_obs):
-        diff = action[np.clip(frames + k, start, end)] - state[frames]
-        lo, hi = np.minimum(lo, diff.min(0)), np.maximum(hi, diff.max(0))
-    return {"min": lo, "max": hi}
+def add_flange_arrays(ds: WindowDataset) -> None:
+    """Serve the flange-space inputs the model needs (:mod:`policies.grasp_policy.flange_space`):
+    the measured flange pose of every frame (from ``observation.ee_pose``) and the flange pose
+    its arm joint targets command (forward kinematics of ``action``)."""
+    if "observation.ee_pose" not in ds.arrays:
+        raise TrainingError(
+            f"{ds.root / 'meta' / 'info.json'}: feature 'observation.ee_pose': expected the flange pose (7,) "
+            "for action_space 'flange', not found"
+        )
+    ds.add_array(FLANGE_STATE, flange_features(ds.arrays["observation.ee_pose"]).astype(np.float32), STATE)
+    arm = np.asarray(ds.arrays[ACTION])[:, :ARM_DOF]
+    ds.add_array(FLANGE_ACTION, flange_targets(arm).astype(np.float32), ACTION)
+
+
+@torch.no_grad()
+def window_stats(model: GraspPolicyModel, ds: WindowDataset, frames: np.ndarray) -> dict:
+    """Min / max of the network's raw inputs and targets (:meth:`GraspPolicyModel.network_state`,
+    :meth:`~GraspPolicyModel.network_action`) over the windows of the training ``frames``, every
+    window offset included, widened to ``min_range``."""
+    lo: dict[str, torch.Tensor] = {}
+    hi: dict[str, torch.Tensor] = {}
+    for i in range(0, frames.size, 1024):
+        batch = ds.get_batch(frames[i : i + 1024])
+        centre = batch[CLOUD][:, -1].float().mean(dim=1)
+        values = {
+            STATE: model.network_state(batch[STATE], centre, batch.get(FLANGE_STATE)),
+            ACTION: model.network_action(batch[ACTION], centre, batch.get(FLANGE_ACTION)),
+        }
+        for key, v in values.items():
+            v = v.reshape(-1, v.shape[-1])
+            lo[key] = torch.minimum(lo[key], v.amin(0)) if key in lo else v.amin(0)
+            hi[key] = torch.maximum(hi[key], v.amax(0)) if key in hi else v.amax(0)
+    stats = {k: {"min": lo[k].numpy(), "max": hi[k].numpy()} for k in lo}
+    return widened_stats(stats, model.cfg.min_range)
 
 
 def lr_factor(step: int, warmup: int, total: int) -> float:
@@ -168,15 +192,14 @@ def train(
         raise TrainingError(
             f"{dataset}/meta/info.json: feature 'observation.point_cloud': expected shape ({cfg.n_points}, 3)"
         )
+    if cfg.action_space == "flange":
+        add_flange_arrays(ds)
     frames, n_episodes = training_frames(ds, cfg.successful_only)
     model = GraspPolicyModel(cfg)
     if init is not None:
         model.load_state_dict(GraspPolicyModel.load(Path(init)).state_dict())
     else:
-        stats = read_stats(dataset, cfg.min_range)
-        if cfg.relative_actions:
-            stats = widened_stats({**stats, ACTION: relative_action_stats(ds, frames, cfg)}, cfg.min_range)
-        model.normalizer.set_stats(stats)
+        model.normalizer.set_stats(window_stats(model, ds, frames))
     ema = copy.deepcopy(model).requires_grad_(False)
     optim = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.LambdaLR(optim, lambda s: lr_factor(s, cfg.warmup_steps, cfg.steps))
