@@ -13,6 +13,7 @@ open-loop.
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -74,11 +75,11 @@ def _run(args: argparse.Namespace) -> int:
     )  # fmt: skip
     demo_episode = next(iter(sorted((grasp / "episodes").glob("*.mcap"))), None)
     rollout = next(iter(sorted((evaluation / "episodes").glob("*.mcap"))), None)
-    for name, episode in (("demonstration", demo_episode), ("rollout", rollout)):
+    for label, name, episode in (("5a", "demonstration", demo_episode), ("5b", "rollout", rollout)):
         if episode is not None:
             ok.append(
                 _stage(
-                    f"5. Rerun recording of one {name}",
+                    f"{label}. Rerun recording of one {name}",
                     ["viz", str(episode), "--save", str(out / f"{name}.rrd")],
                 )
             )
@@ -100,7 +101,8 @@ def _run(args: argparse.Namespace) -> int:
     print(f"  dataset:        {dataset}   (LeRobotDataset('local/handroid_grasp', root='{dataset}'))")
     print(f"  policy:         {policy}   (loss curve {policy / 'loss.png'})")
     print(f"  results:        {evaluation / 'results.md'}, results.json, results.png")
-    print(f"  Rerun:          rerun {out / 'demonstration.rrd'}   and   rerun {out / 'rollout.rrd'}")
+    rerun = Path(sys.executable).parent / "rerun"
+    print(f"  Rerun:          {rerun} {out / 'demonstration.rrd'}   and   {rerun} {out / 'rollout.rrd'}")
     print(f"  gait:           {gait / 'walk.npz'}, {gait / 'walk.png'}")
     return 0 if failed == 0 else 1
 

@@ -107,6 +107,7 @@ def results_table(result: EvalResult) -> str:
     names = [OBJECTS[k].name for k in keys]
     ours = [f"{s}/{n}" for s, n in result.counts.values()]
     paper = [f"{OBJECTS[k].paper_success}/10" for k in keys]
+    paper_average = 10 * sum(OBJECTS[k].paper_success for k in keys) / len(keys)  # % of 10 trials
     lines = [
         f"Grasping success on held-out object poses (policy `{result.policy}`, seed {result.seed}); "
         f"average {100 * result.average:.0f} %.",
@@ -114,7 +115,7 @@ def results_table(result: EvalResult) -> str:
         "| | " + " | ".join(f"**{n}**" for n in names) + " | average |",
         "| --- | " + " | ".join("---" for _ in names) + " | --- |",
         "| this run (sim) | " + " | ".join(ours) + f" | {100 * result.average:.0f} % |",
-        "| paper (real robot) | " + " | ".join(paper) + " | 72 % |",
+        "| paper (real robot) | " + " | ".join(paper) + f" | {paper_average:.0f} % |",
     ]
     return "\n".join(lines) + "\n"
 
@@ -135,7 +136,9 @@ def plot_results(result: EvalResult, path: Path) -> None:
     ax.set_xticks(x, [OBJECTS[k].name for k in keys], rotation=20)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("success rate")
-    ax.set_title(f"Grasp success per object: average {100 * result.average:.0f} % (paper 72 %)")
+    ax.set_title(
+        f"Grasp success per object: average {100 * result.average:.0f} % (paper {100 * np.mean(paper):.0f} %)"
+    )
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     with atomic_output(path, "wb") as f:

@@ -68,7 +68,7 @@ def test_tiny_evaluation_writes_table_json_and_png(tmp_path):
     assert all(v["trials"] == 2 for v in data["objects"].values())
     assert data["average"] == pytest.approx(result.average)
     table = (tmp_path / "results.md").read_text()
-    assert "| **WD-40** | **Sprayer** |" in table and "| paper (real robot) | 7/10 | 5/10 | 72 % |" in table
+    assert "| **WD-40** | **Sprayer** |" in table and "| paper (real robot) | 7/10 | 5/10 | 60 % |" in table
     assert (tmp_path / "results.png").read_bytes()[:4] == b"\x89PNG"
 
 

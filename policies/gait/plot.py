@@ -3,12 +3,11 @@ time for x and y, plus a top view of the footprints. World frame, m, s."""
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from handroid_data.atomic_file import atomic_output
 from policies.gait.planner import GaitPlan
 
 
@@ -78,15 +77,9 @@ def plot_zmp(
         f"min ZMP margin {margin.min() * 1e3:.1f} mm inside the support polygon",
         fontsize=11,
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_output(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=110)
     finally:
         plt.close(fig)
     return path
