@@ -20,6 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="both",
         help="deployment of a trained policy's action chunks (both: one result folder each)",
     )
+    p.add_argument(
+        "--ddim-steps", type=int, default=None, help="DDIM steps per chunk (default: the checkpoint's)"
+    )
     p.add_argument("--trials", type=int, default=10, help="trials per object")
     p.add_argument("--objects", default=None, help=f"comma-separated, default all: {','.join(OBJECTS)}")
     p.add_argument("--seed", type=int, default=0)
@@ -40,8 +43,17 @@ def _eval(args: argparse.Namespace) -> int:
         modes = ["ensemble", "receding"] if args.mode == "both" else [args.mode]
         runs = [(m, args.out / m if len(modes) > 1 else args.out) for m in modes]
     for mode, out in runs:
+        mode = mode or "ensemble"
         evaluate(
-            args.policy, objects, args.trials, args.seed, out, args.workers, args.record, mode or "ensemble"
+            args.policy,
+            objects,
+            args.trials,
+            args.seed,
+            out,
+            args.workers,
+            args.record,
+            mode,
+            args.ddim_steps,
         )
         print((out / "results.md").read_text())
         print(f"wrote {out / 'results.json'}, {out / 'results.md'}, {out / 'results.png'}")

@@ -53,11 +53,13 @@ def evaluate(
     workers: int = 2,
     record: bool = False,
     mode: str = "ensemble",
+    ddim_steps: int | None = None,
 ) -> EvalResult:
     """Run ``trials`` per object and write the result files into ``out``.
 
     ``policy`` is ``"scripted"`` (the scripted teleop operator, through the teleop loop) or a
-    trained grasp-policy checkpoint folder, rolled out in ``Handroid/Grasp-v0`` in ``mode``.
+    trained grasp-policy checkpoint folder, rolled out in ``Handroid/Grasp-v0`` in ``mode`` with
+    ``ddim_steps`` DDIM steps per chunk (default: the checkpoint's).
     """
     out.mkdir(parents=True, exist_ok=True)
     if policy == SCRIPTED:
@@ -87,10 +89,11 @@ def evaluate(
         if episodes is not None:
             episodes.mkdir(exist_ok=True)
         results = evaluate_policy(
-            policy, mode, objects, trials, seed=seed, workers=workers, record_dir=episodes
+            policy, mode, objects, trials, seed, workers, record_dir=episodes, ddim_steps=ddim_steps
         )
         counts = {k: (sum(ok for ok, _ in results[k]), len(results[k])) for k in objects}
-        name = f"{Path(policy).name} ({mode})"
+        steps = "" if ddim_steps is None else f", {ddim_steps} DDIM steps"
+        name = f"{Path(policy).name} ({mode}{steps})"
     result = EvalResult(name, seed, counts)
     write_results(result, out)
     return result

@@ -213,6 +213,7 @@ def _tiny_checkpoint(tmp_path):
 
 
 def test_controller_modes_replan_as_documented(tmp_path):
+    from handroid_data.errors import HandroidError
     from policies.grasp_policy.controller import ObservationError, load_controller
 
     ckpt = _tiny_checkpoint(tmp_path)
@@ -233,6 +234,9 @@ def test_controller_modes_replan_as_documented(tmp_path):
         controller.reset()
         assert controller.step == 0 and not controller.history
     assert calls == {"ensemble": 10, "receding": 2}  # n_action = 8: replans at steps 0 and 8
+    assert load_controller(ckpt, ddim_steps=3).model.cfg.num_inference_steps == 3
+    with pytest.raises(HandroidError, match=r"--ddim-steps: expected an integer >= 1, got 0"):
+        load_controller(ckpt, ddim_steps=0)
     with pytest.raises(
         ObservationError, match=r"observation 'point_cloud': expected shape \(512, 3\), got \(10, 3\)"
     ):

@@ -125,8 +125,18 @@ def trace_for_deployment(model: GraspPolicyModel) -> GraspPolicyModel:
 
 
 def load_controller(
-    path: str | Path, mode: str = "ensemble", seed: int = 0, fast: bool = True, decay: float = 0.01
+    path: str | Path,
+    mode: str = "ensemble",
+    seed: int = 0,
+    fast: bool = True,
+    decay: float = 0.01,
+    ddim_steps: int | None = None,
 ) -> GraspController:
-    """The controller for the checkpoint folder ``path`` (``handroid train grasp --out``)."""
+    """The controller for the checkpoint folder ``path`` (``handroid train grasp --out``);
+    ``ddim_steps`` overrides the checkpoint's number of DDIM steps per chunk."""
     model = GraspPolicyModel.load(Path(path))
+    if ddim_steps is not None:
+        if ddim_steps < 1:
+            raise HandroidError(f"--ddim-steps: expected an integer >= 1, got {ddim_steps}")
+        model.cfg.num_inference_steps = ddim_steps
     return GraspController(trace_for_deployment(model) if fast else model, mode, seed, decay)

@@ -65,11 +65,11 @@ def _log_step(writer: EpisodeWriter, env, obs: dict, action: np.ndarray) -> None
 _WORKER: dict[str, GraspController] = {}
 
 
-def _init_worker(path: str, mode: str, seed: int) -> None:
+def _init_worker(path: str, mode: str, seed: int, ddim_steps: int | None) -> None:
     import torch
 
     torch.set_num_threads(1)
-    _WORKER["controller"] = load_controller(path, mode, seed)
+    _WORKER["controller"] = load_controller(path, mode, seed, ddim_steps=ddim_steps)
 
 
 def _run(job: tuple[str, str, int, int, float, str | None]) -> tuple[str, int, bool, float]:
@@ -98,20 +98,22 @@ def evaluate_policy(
     stage: str = "eval",
     max_seconds: float = 12.0,
     record_dir: Path | None = None,
+    ddim_steps: int | None = None,
 ) -> dict[str, list[tuple[bool, float]]]:
     """``{object: [(success, max_lift m), ...]}`` over ``trials`` trials per object; with
-    ``record_dir`` each rollout is also written there as ``<object>_<trial>.mcap``."""
+    ``record_dir`` each rollout is also written there as ``<object>_<trial>.mcap``;
+    ``ddim_steps`` overrides the checkpoint's DDIM steps per chunk."""
     out_dir = None if record_dir is None else str(record_dir)
     jobs = [(k, stage, seed, t, max_seconds, out_dir) for k in objects for t in range(trials)]
     out: dict[str, list[tuple[bool, float]]] = {k: [] for k in objects}
     if workers <= 1:
-        _init_worker(str(path), mode, seed)
+        _init_worker(str(path), mode, seed, ddim_steps)
         results = map(_run, jobs)
         for key, _, success, lift in results:
             out[key].append((success, lift))
         return out
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(workers, context, _init_worker, (str(path), mode, seed)) as pool:
+    with ProcessPoolExecutor(workers, context, _init_worker, (str(path), mode, seed, ddim_steps)) as pool:
         for key, _, success, lift in pool.map(_run, jobs):
             out[key].append((success, lift))
     return out
