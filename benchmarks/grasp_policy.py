@@ -44,8 +44,8 @@ RESULTS = Path(__file__).resolve().parent / "results"
 STATE_DIM, N_POINTS, DDIM_STEPS = 34, 512, 10
 
 
-def ours(name: str, traced: bool, action_space: str = "flange"):
-    cfg = make_config(name, num_inference_steps=DDIM_STEPS, action_space=action_space)
+def ours(name: str, traced: bool, action_space: str = "flange", ddim_steps: int = DDIM_STEPS):
+    cfg = make_config(name, num_inference_steps=ddim_steps, action_space=action_space)
     model = GraspPolicyModel(cfg).eval()
     model = trace_for_deployment(model) if traced else model
     states = torch.zeros(1, model.cfg.n_obs, STATE_DIM)
@@ -160,6 +160,7 @@ def main() -> None:
     fns = {
         "ours_pointnet2_eager": ours("default", False),
         "ours_pointnet2_deployed": ours("default", True),
+        "ours_pointnet2_deployed_5_ddim_steps": ours("default", True, ddim_steps=5),
         "ours_pointnet2_joint_space_deployed": ours("default", True, "joint"),
         "ours_pointnet_deployed": ours("light", True),
         "flange_ik_per_control_step": flange_ik(),

@@ -141,7 +141,7 @@ def plot_loss(losses: list[float], path: Path, title: str) -> None:
         )
     ax.set_yscale("log")
     ax.set_xlabel("step")
-    ax.set_ylabel("noise MSE (normalised)")
+    ax.set_ylabel("denoising MSE (normalised)")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
