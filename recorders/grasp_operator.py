@@ -231,7 +231,7 @@ class GraspScript:
             end = self._points[i]
             if t <= elapsed + dur:
                 a = (t - elapsed) / dur
-                if i < len(self._reach_velocity) - 1:
+                if i < REACH_PHASES:
                     v0, v1 = self._reach_velocity[i], self._reach_velocity[i + 1]
                     pos = _hermite(start, end, v0 * dur, v1 * dur, a)
                 else:
