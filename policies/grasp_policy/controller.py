@@ -62,10 +62,11 @@ class GraspController:
             self.ik.reset()
 
     def _check(self, obs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """State (34,), cloud (N, 3) and flange features (9,) of a checked observation."""
         cfg = self.model.cfg
-        expected = {"state": (cfg.state_dim,), "point_cloud": (cfg.n_points, 3), "ee_pose": (7,)}
-        if self.ik is None:
-            obs = {**obs, "ee_pose": np.array([0.0, 0, 0, 1, 0, 0, 0])}  # unused in joint space
+        expected = {"state": (cfg.state_dim,), "point_cloud": (cfg.n_points, 3)}
+        if self.ik is not None:
+            expected["ee_pose"] = (7,)
         out = []
         for key, shape in expected.items():
             if key not in obs:
@@ -76,7 +77,10 @@ class GraspController:
             if value.shape != shape:
                 raise ObservationError(f"observation {key!r}: expected shape {shape}, got {value.shape}")
             out.append(value)
-        return out[0], out[1], out[2]
+        flange = (
+            flange_features(out[2]).astype(np.float32) if self.ik is not None else np.zeros(9, np.float32)
+        )
+        return out[0], out[1], flange
 
     def predict_chunk(self, cloud: np.ndarray) -> np.ndarray:
         """The chunk ``(n_action, net_action_dim)`` from the current history and ``cloud``."""
@@ -87,8 +91,8 @@ class GraspController:
 
     def act(self, obs: dict) -> np.ndarray:
         """Joint targets ``(action_dim,)`` (rad / m) for this control step."""
-        state, cloud, ee_pose = self._check(obs)
-        frame = (state, flange_features(ee_pose).astype(np.float32))
+        state, cloud, flange = self._check(obs)
+        frame = (state, flange)  # the flange pose (9,) is zeros in the joint action space
         if not self.history:
             self.history.extend([frame] * self.history.maxlen)
             if self.ik is not None:
