@@ -21,13 +21,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import mujoco
 import numpy as np
 
 from envs.grasp_task import ObjectPlacement
 from envs.objects import get_object
 from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
 from handroid_data.arm_spec import ARM_HOME
+from handroid_data.rotations import matrix_to_quat, quat_to_matrix
 from handroid_data.spec import SPEC
 from recorders.retargeting import Retargeter
 from recorders.synthetic_source import OperatorCommand, SyntheticOperator
@@ -304,19 +304,13 @@ def _home_flange() -> tuple[np.ndarray, np.ndarray]:
     from envs.arm_ik import ArmIK
 
     pos, quat = ArmIK().flange_pose(np.array(ARM_HOME))
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, quat)
-    return pos, rot.reshape(3, 3)
+    return pos, quat_to_matrix(quat)
 
 
 def _slerp(r0: np.ndarray, r1: np.ndarray, a: float) -> np.ndarray:
-    q0, q1, q = np.zeros(4), np.zeros(4), np.zeros(4)
-    mujoco.mju_mat2Quat(q0, r0.reshape(9))
-    mujoco.mju_mat2Quat(q1, r1.reshape(9))
+    q0, q1 = matrix_to_quat(r0), matrix_to_quat(r1)
     if q0 @ q1 < 0:
         q1 = -q1
     omega = np.arccos(np.clip(q0 @ q1, -1.0, 1.0))
     q = q0 if omega < 1e-9 else (np.sin((1 - a) * omega) * q0 + np.sin(a * omega) * q1) / np.sin(omega)
-    out = np.zeros(9)
-    mujoco.mju_quat2Mat(out, q / np.linalg.norm(q))
-    return out.reshape(3, 3)
+    return quat_to_matrix(q)

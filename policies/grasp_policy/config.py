@@ -61,7 +61,7 @@ class GraspPolicyConfig:
     # "flange": the network models the flange pose the arm's joint targets command, relative to
     # the object cloud's centre (:mod:`policies.grasp_policy.flange_space`), turned back into
     # joint targets by IK at deployment; "joint": the seven arm joint targets themselves. On the
-    # 100 demonstrations: 70 % against 30 % on 20 held-out poses (temporal ensembling).
+    # 100 demonstrations: 64 % against 33 % on 100 held-out poses (temporal ensembling).
     action_space: str = "flange"
     # training
     batch_size: int = 64

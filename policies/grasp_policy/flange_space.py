@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from envs.arm_ik import ArmIK
 from handroid_data.arm_spec import ARM_HOME
 from handroid_data.rotations import matrix_to_quat, quat_to_matrix
 
@@ -47,8 +48,6 @@ def matrix_from_rot6d(r6: np.ndarray) -> np.ndarray:
 def flange_targets(arm_targets: np.ndarray) -> np.ndarray:
     """Flange poses ``(N, 9)`` (base frame) that arm joint targets ``(N, 7)`` (rad) command, by
     forward kinematics of the FR3."""
-    from envs.arm_ik import ArmIK
-
     ik = ArmIK()
     out = np.empty((len(arm_targets), 7))
     for i, q in enumerate(np.asarray(arm_targets, np.float64)):
@@ -61,8 +60,6 @@ class FlangeIK:
     """Flange-space actions -> joint-space actions, one control step at a time."""
 
     def __init__(self) -> None:
-        from envs.arm_ik import ArmIK
-
         self.ik = ArmIK()
         self.reset()
 
