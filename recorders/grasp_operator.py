@@ -43,6 +43,11 @@ class GraspStrategy:
     thumb_flex: tuple[float, float, float] = (0.3, 0.3, 0.3)  # rad, the thumb's three flexions
     lift: float = 0.20  # m
     face_aligned: bool = False  # approach along the object's yaw (boxes) or radially (round)
+    # side, face-aligned: where the object's yaw exceeds its bearing from the arm base by more
+    # than this (rad), the hand turns half a turn about the palm normal (the thumb to the right):
+    # the FR3 reaches the end face of a box turned that way with the thumb on the left only
+    # through joint 6's limit (4.5 rad) and IK errors of 5-16 cm on the way
+    flip_yaw: float = np.inf
     approach: str = "side"  # "side" or "top" (module docstring)
     squeeze: float = 0.0  # top: squeeze axis, rad from the object's x axis
     standoff: float = 0.12  # side: m back from the grasp along the palm normal while descending
@@ -77,7 +82,8 @@ STRATEGIES: dict[str, GraspStrategy] = {
     # wrapped round the two long side faces (the box is wider than the thumb-finger span across).
     "glove_box": GraspStrategy(
         face_aligned=True,
-        height=0.085,
+        flip_yaw=0.0,
+        height=0.09,
         lateral=0.03,
         standoff=0.04,
         leg_flex=(1.6, 0.8),
@@ -180,6 +186,8 @@ class GraspScript:
         psi = where.yaw if s.face_aligned else float(np.arctan2(where.y, where.x))
         # Torso axes: x (palm normal) toward the object, z (toward the thumb) to the left, y down.
         self.torso_rot = _rot_z(psi) @ np.column_stack([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+        if where.yaw - np.arctan2(where.y, where.x) > s.flip_yaw:  # half a turn about torso x
+            self.torso_rot = self.torso_rot @ np.diag([1.0, -1.0, -1.0])
         normal, along = self.torso_rot[:, 0], self.torso_rot[:, 2]
         depth = _extent(obj.surface().vertices, where, normal)
         grasp = np.array([where.x, where.y, s.height]) - normal * (TORSO_HALF[0] + depth + s.clearance)

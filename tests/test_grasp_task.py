@@ -12,6 +12,7 @@ from envs.grasp_task import WORKSPACE, SuccessMonitor, placement
 from handroid_data.episode_reader import EpisodeReader
 from policies.grasp_eval import evaluate
 from recorders.grasp_demos import record_trial
+from recorders.grasp_operator import GraspScript
 
 
 def test_check_env_and_observation_shapes():
@@ -47,9 +48,13 @@ def test_success_needs_the_lift_held_for_two_seconds():
     assert done and monitor.max_lift == pytest.approx(0.12)
 
 
-@pytest.mark.parametrize("key", ["wd40", "chip_tube", "band_aid", "glove_box"])  # side, flat, end grasps
-def test_scripted_operator_grasps_through_the_teleop_recorder(tmp_path, key):
-    result = record_trial(key, "collect", 0, 0, str(tmp_path))
+# side, side, flat, end grasps; the glove box also turned past its bearing (collection trial 7),
+# which the hand takes thumb-right
+@pytest.mark.parametrize(
+    ("key", "trial"), [("wd40", 0), ("chip_tube", 0), ("band_aid", 0), ("glove_box", 0), ("glove_box", 7)]
+)
+def test_scripted_operator_grasps_through_the_teleop_recorder(tmp_path, key, trial):
+    result = record_trial(key, "collect", 0, trial, str(tmp_path))
     assert result.success, f"{key}: lifted only {result.max_lift:.3f} m"
     reader = EpisodeReader(result.path)
     assert reader.metadata["object"] == key and reader.metadata["source"] == "synthetic"
@@ -59,6 +64,19 @@ def test_scripted_operator_grasps_through_the_teleop_recorder(tmp_path, key):
     assert points.shape[1:] == (512, 3)
     success = [e for e in reader.events() if e["kind"] == "success"]
     assert success and success[-1]["success"] is True
+
+
+def test_glove_box_turned_past_its_bearing_is_taken_thumb_right():
+    """The end grasp keeps the palm on the near end face; only where the box's yaw exceeds its
+    bearing from the base does the hand turn half a turn about the palm normal."""
+    for trial, flipped in ((0, False), (7, True)):
+        where = placement("glove_box", "collect", 0, trial)
+        assert (where.yaw > np.arctan2(where.y, where.x)) == flipped
+        script = GraspScript(where, seed=trial)
+        normal, thumb = script.torso_rot[:, 0], script.torso_rot[:, 2]
+        np.testing.assert_allclose(normal, [np.cos(where.yaw), np.sin(where.yaw), 0.0], atol=1e-12)
+        left = np.array([-np.sin(where.yaw), np.cos(where.yaw), 0.0])
+        assert float(thumb @ left) == pytest.approx(-1.0 if flipped else 1.0)
 
 
 def test_tiny_evaluation_writes_table_json_and_png(tmp_path):
