@@ -37,7 +37,8 @@ import torch  # noqa: E402
 
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: E402, F401  (lerobot, imported quietly)
 from policies.grasp_policy.config import make_config  # noqa: E402
-from policies.grasp_policy.controller import MODES, trace_for_deployment  # noqa: E402
+from policies.grasp_policy.controller import trace_for_deployment  # noqa: E402
+from policies.grasp_policy.deployment import MODES, Deployment  # noqa: E402
 from policies.grasp_policy.model import GraspPolicyModel  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -134,7 +135,7 @@ def evaluate(checkpoint: Path, mode: str, trials: int, workers: int) -> Path:
     from policies.grasp_policy.rollout import evaluate_policy, success_counts
 
     start = time.perf_counter()
-    runs = evaluate_policy(checkpoint, mode, list(OBJECTS), trials, seed=0, workers=workers)
+    runs = evaluate_policy(checkpoint, Deployment(mode), list(OBJECTS), trials, seed=0, workers=workers)
     result = EvalResult(f"diffusion-{mode}", 0, success_counts(runs))
     out = RESULTS / f"grasp_policy_{mode}"
     write_results(result, out)

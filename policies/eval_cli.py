@@ -23,6 +23,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--ddim-steps", type=int, default=None, help="DDIM steps per chunk (default: the checkpoint's)"
     )
+    p.add_argument(
+        "--replan-every",
+        type=int,
+        default=1,
+        help="ensemble: control steps between chunk predictions (default 1, every step)",
+    )
     p.add_argument("--trials", type=int, default=10, help="trials per object")
     p.add_argument("--objects", default=None, help=f"comma-separated, default all: {','.join(OBJECTS)}")
     p.add_argument("--seed", type=int, default=0)
@@ -34,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _eval(args: argparse.Namespace) -> int:
     from policies.grasp_eval import evaluate
+    from policies.grasp_policy.deployment import Deployment
     from recorders.collect_cli import object_list
 
     objects = object_list(args.objects)
@@ -52,8 +59,7 @@ def _eval(args: argparse.Namespace) -> int:
             out,
             args.workers,
             args.record,
-            mode,
-            args.ddim_steps,
+            Deployment(mode, args.ddim_steps, args.replan_every),
         )
         print((out / "results.md").read_text())
         print(f"wrote {out / 'results.json'}, {out / 'results.md'}, {out / 'results.png'}")

@@ -18,10 +18,9 @@ import numpy as np
 from envs.objects import OBJECTS
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
+from policies.grasp_policy.deployment import PAPER_DEPLOYMENT, Deployment
 
 SCRIPTED = "scripted"
-MODES = ("ensemble", "receding")
-"""Deployment modes of a trained policy: temporal ensembling of chunks, or receding horizon."""
 
 
 @dataclass(frozen=True)
@@ -52,14 +51,13 @@ def evaluate(
     out: Path,
     workers: int = 2,
     record: bool = False,
-    mode: str = "ensemble",
-    ddim_steps: int | None = None,
+    deployment: Deployment = PAPER_DEPLOYMENT,
 ) -> EvalResult:
     """Run ``trials`` per object and write the result files into ``out``.
 
     ``policy`` is ``"scripted"`` (the scripted teleop operator, through the teleop loop) or a
-    trained grasp-policy checkpoint folder, rolled out in ``Handroid/Grasp-v0`` in ``mode`` with
-    ``ddim_steps`` DDIM steps per chunk (default: the checkpoint's).
+    trained grasp-policy checkpoint folder, rolled out in ``Handroid/Grasp-v0`` as ``deployment``
+    says (ensembling or receding horizon, DDIM steps, replanning interval).
     """
     out.mkdir(parents=True, exist_ok=True)
     if policy == SCRIPTED:
@@ -81,19 +79,14 @@ def evaluate(
             raise HandroidError(
                 f"--policy: expected 'scripted' or a trained checkpoint folder, got {policy!r}"
             )
-        if mode not in MODES:
-            raise HandroidError(f"--mode: expected one of {list(MODES)}, got {mode!r}")
         from policies.grasp_policy.rollout import evaluate_policy
 
         episodes = out / "episodes" if record else None
         if episodes is not None:
             episodes.mkdir(exist_ok=True)
-        results = evaluate_policy(
-            policy, mode, objects, trials, seed, workers, record_dir=episodes, ddim_steps=ddim_steps
-        )
+        results = evaluate_policy(policy, deployment, objects, trials, seed, workers, record_dir=episodes)
         counts = {k: (sum(ok for ok, _ in results[k]), len(results[k])) for k in objects}
-        steps = "" if ddim_steps is None else f", {ddim_steps} DDIM steps"
-        name = f"{Path(policy).name} ({mode}{steps})"
+        name = f"{Path(policy).name} ({deployment.label()})"
     result = EvalResult(name, seed, counts)
     write_results(result, out)
     return result

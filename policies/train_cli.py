@@ -26,6 +26,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="arm targets as flange poses relative to the object, or as joint angles (default: the preset's)",
     )
+    p.add_argument(
+        "--n-obs",
+        type=int,
+        default=None,
+        help="proprioceptive frames the policy sees (default: the preset's)",
+    )
+    p.add_argument(
+        "--turn-augment",
+        type=float,
+        default=None,
+        help="rad: turn each training window about the arm base's vertical axis by up to this "
+        "(default: the preset's)",
+    )
     p.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the preset's)")
     p.add_argument("--lr", type=float, default=None, help="peak learning rate (default: the preset's)")
     p.add_argument("--batch-size", type=int, default=None)
@@ -53,10 +66,16 @@ def _train(args: argparse.Namespace) -> int:
         overrides["lr"] = args.lr
     if args.all_episodes:
         overrides["successful_only"] = False
-    if args.action_space is not None:
-        if args.init is not None:
-            raise HandroidError("--action-space: expected none with --init (the checkpoint's is used)")
-        overrides["action_space"] = args.action_space
+    for flag, key in (
+        ("--action-space", "action_space"),
+        ("--n-obs", "n_obs"),
+        ("--turn-augment", "turn_augment"),
+    ):
+        value = getattr(args, key)
+        if value is not None:
+            if args.init is not None:
+                raise HandroidError(f"{flag}: expected none with --init (the checkpoint's is used)")
+            overrides[key] = value
     if args.init is not None:
         cfg = finetune_config(args.init, **overrides)
     else:

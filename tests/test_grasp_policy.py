@@ -11,6 +11,7 @@ import torch
 from test_grasp_policy_common import make_dataset
 
 from policies.grasp_policy.config import GraspConfigError, make_config
+from policies.grasp_policy.deployment import Deployment
 from policies.grasp_policy.diffusion import GraspDiffusion
 from policies.grasp_policy.encoders import ball_query, farthest_point_sample, gather_points
 from policies.grasp_policy.ensembling import EnsembleError, TemporalEnsembler
@@ -219,8 +220,13 @@ def test_controller_modes_replan_as_documented(tmp_path):
     ckpt = _tiny_checkpoint(tmp_path)
     obs = {"state": np.zeros(34, np.float32), "point_cloud": np.random.default_rng(0).random((512, 3))}
     calls = {}
-    for mode in ("ensemble", "receding"):
-        controller = load_controller(ckpt, mode)
+    deployments = {
+        "ensemble": Deployment(),
+        "receding": Deployment("receding"),
+        "every 4": Deployment(replan_every=4),
+    }
+    for mode, deployment in deployments.items():
+        controller = load_controller(ckpt, deployment)
         calls[mode] = 0
         original = controller.predict_chunk
 
@@ -231,12 +237,23 @@ def test_controller_modes_replan_as_documented(tmp_path):
         controller.predict_chunk = counted
         actions = [controller.act(obs) for _ in range(10)]
         assert all(a.shape == (34,) for a in actions)
+        chunk_steps = [s for s, _ in controller.ensembler.chunks]
         controller.reset()
         assert controller.step == 0 and not controller.history
-    assert calls == {"ensemble": 10, "receding": 2}  # n_action = 8: replans at steps 0 and 8
-    assert load_controller(ckpt, ddim_steps=3).model.cfg.num_inference_steps == 3
+    # n_action = 8: receding replans at steps 0 and 8, every 4 at 0, 4 and 8 (each step then
+    # combines the two chunks that cover it)
+    assert calls == {"ensemble": 10, "receding": 2, "every 4": 3}
+    assert chunk_steps == [4, 8]
+    assert Deployment(replan_every=4, ddim_steps=5).label() == "ensemble, replan every 4, 5 DDIM steps"
+    with pytest.raises(
+        HandroidError, match=r"--replan-every: expected at most the policy's n_action = 8, got 9"
+    ):
+        load_controller(ckpt, Deployment(replan_every=9))
+    with pytest.raises(HandroidError, match=r"--mode: expected one of \['ensemble', 'receding'\]"):
+        Deployment("average")
+    assert load_controller(ckpt, Deployment(ddim_steps=3)).model.cfg.num_inference_steps == 3
     with pytest.raises(HandroidError, match=r"--ddim-steps: expected an integer >= 1, got 0"):
-        load_controller(ckpt, ddim_steps=0)
+        Deployment(ddim_steps=0)
     with pytest.raises(
         ObservationError, match=r"observation 'point_cloud': expected shape \(512, 3\), got \(10, 3\)"
     ):
@@ -251,8 +268,8 @@ def test_controller_same_actions_after_reset_and_traced_equals_eager(tmp_path):
     ckpt = _tiny_checkpoint(tmp_path)
     obs = {"state": np.full(34, 0.1, np.float32), "point_cloud": np.random.default_rng(1).random((512, 3))}
     fast, eager = (
-        load_controller(ckpt, "ensemble", seed=3),
-        load_controller(ckpt, "ensemble", seed=3, fast=False),
+        load_controller(ckpt, seed=3),
+        load_controller(ckpt, seed=3, fast=False),
     )
     first = [fast.act(obs) for _ in range(3)]
     fast.reset()
@@ -265,7 +282,7 @@ def test_rollout_policy_runs_an_episode(tmp_path):
     from policies.grasp_policy.controller import load_controller
     from policies.grasp_policy.rollout import rollout_policy
 
-    controller = load_controller(_tiny_checkpoint(tmp_path), "receding")
+    controller = load_controller(_tiny_checkpoint(tmp_path), Deployment("receding"))
     success, lift = rollout_policy(controller, "apple", "eval", 0, 0, max_seconds=0.5)
     assert success is False and isinstance(lift, float)
     assert controller.step == 15  # 0.5 s at 30 Hz
@@ -363,9 +380,51 @@ def test_flange_space_policy_trains_and_drives_the_arm_through_ik(tmp_path):
         tmp_path / "run",
         progress=False,
     )
-    controller = load_controller(tmp_path / "run", "ensemble")
+    controller = load_controller(tmp_path / "run")
     assert controller.ik is not None
     success, _ = rollout_policy(controller, "apple", "eval", 0, 0, max_seconds=0.3)
     assert success is False and controller.step == 9
     with pytest.raises(ObservationError, match=r"key 'ee_pose': expected an array of shape \(7,\), missing"):
         controller.act({"state": np.zeros(34), "point_cloud": np.zeros((512, 3))})
+
+
+def test_turn_about_base_is_the_arm_turned_by_joint_one(tmp_path):
+    """Turning a window about the base z axis equals turning fr3_joint1: the flange poses of the
+    turned arm targets are the turned flange targets, the cloud turns rigidly about the base
+    axis, the Handroid joints stay; the normaliser's statistics cover the turned windows."""
+    from handroid_data.window_loader import WindowDataset, collate_windows
+    from policies.grasp_policy.augment import random_turn, turn_about_base
+    from policies.grasp_policy.flange_space import flange_targets
+    from policies.grasp_policy.training import add_flange_arrays, training_frames, window_stats
+
+    cfg = make_config("tiny", action_space="flange", turn_augment=0.3)
+    root = make_dataset(tmp_path, n_episodes=2, seconds=1.0)
+    ds = WindowDataset(root, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
+    add_flange_arrays(ds)
+    batch = collate_windows([ds[3], ds[25]])
+    angle = torch.tensor([0.3, -0.15])  # angles window_stats samples
+    turned = turn_about_base(batch, angle)
+    for b in range(2):
+        arm = turned["action"][b, :, :7].numpy().astype(np.float64)
+        np.testing.assert_allclose(flange_targets(arm), turned["action.flange"][b].numpy(), atol=2e-5)
+        c, s = np.cos(float(angle[b])), np.sin(float(angle[b]))
+        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        cloud = batch["observation.point_cloud"][b].numpy()
+        np.testing.assert_allclose(turned["observation.point_cloud"][b].numpy(), cloud @ rz.T, atol=1e-6)
+    torch.testing.assert_close(
+        turned["observation.state"][..., 1:], batch["observation.state"][..., 1:].float()
+    )
+    torch.testing.assert_close(turned["action"][..., 7:], batch["action"][..., 7:].float())
+    assert random_turn(batch, 0.0, None) is batch
+    drawn = random_turn(batch, 0.3, torch.Generator().manual_seed(0))
+    shift = (drawn["observation.state"][:, 0, 0] - batch["observation.state"][:, 0, 0]).abs()
+    assert bool((shift > 0).all()) and bool((shift <= 0.3 + 1e-6).all())
+
+    model = GraspPolicyModel(cfg)
+    frames, _ = training_frames(ds, successful_only=False)
+    stats = window_stats(model, ds, frames)
+    centre = turned["observation.point_cloud"][:, -1].mean(1)
+    net = model.network_action(turned["action"], centre, turned["action.flange"]).reshape(-1, 36).numpy()
+    assert (net >= stats["action"]["min"] - 1e-5).all() and (net <= stats["action"]["max"] + 1e-5).all()
+    with pytest.raises(GraspConfigError, match=r"turn_augment: expected an angle in \[0, pi\] rad"):
+        make_config("tiny", turn_augment=-0.1)

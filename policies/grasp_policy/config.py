@@ -10,6 +10,7 @@ cloud_center_scale``, is an extra conditioning feature, and the centred points a
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,6 +18,7 @@ from handroid_data.errors import HandroidError
 from policies.grasp_policy.flange_space import ARM_DOF, FLANGE_DIM
 
 ACTION_SPACES = ("joint", "flange")
+PREDICTION_TYPES = ("sample", "epsilon")
 
 
 class GraspConfigError(HandroidError):
@@ -56,7 +58,9 @@ class GraspPolicyConfig:
     num_train_timesteps: int = 100
     num_inference_steps: int = 10  # DDIM steps at deployment
     beta_schedule: str = "squaredcos_cap_v2"
-    prediction_type: str = "sample"  # predict the clean chunk (as DP3 does); "epsilon" also works
+    # predict the clean chunk (as DP3 does); "epsilon" (the noise) scored 0 % after 3,000 steps on
+    # the 100 demonstrations (its denoising loss still 0.25), against 60-64 % for "sample"
+    prediction_type: str = "sample"
     clip_sample: bool = True
     # "flange": the network models the flange pose the arm's joint targets command, relative to
     # the object cloud's centre (:mod:`policies.grasp_policy.flange_space`), turned back into
@@ -73,6 +77,10 @@ class GraspPolicyConfig:
     checkpoint_every: int = 1000
     min_range: float = 1e-3  # state/action min-max ranges narrower than this are widened (rad / m)
     successful_only: bool = True  # train on the episodes labelled successful in the sidecar
+    # rad: each training window is turned about the arm base's vertical axis by an angle drawn
+    # from [-turn_augment, turn_augment] (:mod:`policies.grasp_policy.augment`); 0 turns nothing.
+    # 0.3 scored 62 % against 64 % without (temporal ensembling, 100 held-out poses).
+    turn_augment: float = 0.0
     seed: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -85,10 +93,19 @@ class GraspPolicyConfig:
             raise GraspConfigError(
                 f"GraspPolicyConfig.encoder: expected 'pointnet2' or 'pointnet', got {self.encoder!r}"
             )
+        if self.prediction_type not in PREDICTION_TYPES:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.prediction_type: expected one of {list(PREDICTION_TYPES)}, "
+                f"got {self.prediction_type!r}"
+            )
         if self.action_space not in ACTION_SPACES:
             raise GraspConfigError(
                 f"GraspPolicyConfig.action_space: expected one of {list(ACTION_SPACES)}, "
                 f"got {self.action_space!r}"
+            )
+        if not 0.0 <= self.turn_augment <= math.pi:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.turn_augment: expected an angle in [0, pi] rad, got {self.turn_augment!r}"
             )
         if self.n_action > self.horizon - self.n_obs + 1:
             raise GraspConfigError(
@@ -125,7 +142,7 @@ class GraspPolicyConfig:
     def from_dict(cls, data: dict[str, Any]) -> GraspPolicyConfig:
         # checkpoints saved before a field existed: its old behaviour ("relative_actions" was removed)
         saved = {k: v for k, v in data.items() if k != "relative_actions"}
-        data = {"action_space": "joint", **saved}
+        data = {"action_space": "joint", "turn_augment": 0.0, **saved}
         names = {f.name: f for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - set(names))
         if unknown:

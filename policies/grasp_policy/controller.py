@@ -1,12 +1,10 @@
 """Deployment: a trained grasp policy as a step-by-step controller for ``Handroid/Grasp-v0``.
 
 ``act(obs)`` takes the env's observation dict (``state`` (34,) rad / m, ``point_cloud`` (512, 3)
-base frame, m) and returns the joint targets (34,) for this control step. Two ways to turn
-chunks into steps:
-
-* ``"ensemble"`` (the paper's): predict a chunk at every step and combine the overlapping ones
-  by temporal ensembling (:class:`TemporalEnsembler`);
-* ``"receding"``: predict a chunk, execute its ``n_action`` steps, predict again.
+base frame, m) and returns the joint targets (34,) for this control step. How chunks become
+steps (temporal ensembling, the paper's, at every step or every ``replan_every`` steps; or
+receding horizon) is a :class:`~policies.grasp_policy.deployment.Deployment`; ensembling uses
+:class:`~policies.grasp_policy.ensembling.TemporalEnsembler`.
 
 The proprioceptive history holds the last ``n_obs`` states; at the first step it is filled
 with the first state, as the training windows are padded at an episode's start. A policy in
@@ -24,11 +22,10 @@ import numpy as np
 import torch
 
 from handroid_data.errors import HandroidError
+from policies.grasp_policy.deployment import PAPER_DEPLOYMENT, Deployment
 from policies.grasp_policy.ensembling import TemporalEnsembler
 from policies.grasp_policy.flange_space import ARM_DOF, FlangeIK, flange_features
 from policies.grasp_policy.model import GraspPolicyModel
-
-MODES = ("ensemble", "receding")
 
 
 class ObservationError(HandroidError):
@@ -38,12 +35,16 @@ class ObservationError(HandroidError):
 class GraspController:
     """A policy with its observation history and chunk buffer; one instance per episode stream."""
 
-    def __init__(self, model: GraspPolicyModel, mode: str = "ensemble", seed: int = 0, decay: float = 0.01):
-        if mode not in MODES:
-            raise HandroidError(f"controller mode: expected one of {list(MODES)}, got {mode!r}")
-        self.model, self.mode, self.seed = model.eval(), mode, seed
+    def __init__(self, model: GraspPolicyModel, deployment: Deployment = PAPER_DEPLOYMENT, seed: int = 0):
         cfg = model.cfg
-        self.ensembler = TemporalEnsembler(cfg.n_action, cfg.net_action_dim, decay)
+        if deployment.replan_every > cfg.n_action:
+            raise HandroidError(
+                f"--replan-every: expected at most the policy's n_action = {cfg.n_action}, "
+                f"got {deployment.replan_every}"
+            )
+        self.model, self.deployment, self.seed = model.eval(), deployment, seed
+        self.mode = deployment.mode
+        self.ensembler = TemporalEnsembler(cfg.n_action, cfg.net_action_dim, deployment.decay)
         self.ik = FlangeIK() if cfg.action_space == "flange" else None
         self.history: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=cfg.n_obs)
         self.queue: deque[np.ndarray] = deque()
@@ -100,7 +101,8 @@ class GraspController:
         else:
             self.history.append(frame)
         if self.mode == "ensemble":
-            self.ensembler.add(self.step, self.predict_chunk(cloud))
+            if self.step % self.deployment.replan_every == 0:
+                self.ensembler.add(self.step, self.predict_chunk(cloud))
             action = self.ensembler.action(self.step)
         else:
             if not self.queue:
@@ -129,18 +131,11 @@ def trace_for_deployment(model: GraspPolicyModel) -> GraspPolicyModel:
 
 
 def load_controller(
-    path: str | Path,
-    mode: str = "ensemble",
-    seed: int = 0,
-    fast: bool = True,
-    decay: float = 0.01,
-    ddim_steps: int | None = None,
+    path: str | Path, deployment: Deployment = PAPER_DEPLOYMENT, seed: int = 0, fast: bool = True
 ) -> GraspController:
-    """The controller for the checkpoint folder ``path`` (``handroid train grasp --out``);
-    ``ddim_steps`` overrides the checkpoint's number of DDIM steps per chunk."""
+    """The controller for the checkpoint folder ``path`` (``handroid train grasp --out``),
+    deployed as ``deployment`` says (its ``ddim_steps`` override the checkpoint's)."""
     model = GraspPolicyModel.load(Path(path))
-    if ddim_steps is not None:
-        if ddim_steps < 1:
-            raise HandroidError(f"--ddim-steps: expected an integer >= 1, got {ddim_steps}")
-        model.cfg.num_inference_steps = ddim_steps
-    return GraspController(trace_for_deployment(model) if fast else model, mode, seed, decay)
+    if deployment.ddim_steps is not None:
+        model.cfg.num_inference_steps = deployment.ddim_steps
+    return GraspController(trace_for_deployment(model) if fast else model, deployment, seed)

@@ -72,7 +72,8 @@ class GraspDiffusion(nn.Module):
         action_is_pad: torch.Tensor | None = None,
         generator: torch.Generator | None = None,
     ) -> torch.Tensor:
-        """DDPM noise-prediction MSE, padded action steps left out."""
+        """DDPM denoising MSE of the ``prediction_type`` target (the clean chunk or the noise),
+        padded action steps left out."""
         self._check("actions", actions, (self.cfg.horizon, self.cfg.net_action_dim))
         cond = self.condition(states, cloud)
         b = actions.shape[0]

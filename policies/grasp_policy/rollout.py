@@ -16,6 +16,7 @@ import numpy as np
 
 from handroid_data.episode_writer import EpisodeWriter
 from policies.grasp_policy.controller import GraspController, load_controller
+from policies.grasp_policy.deployment import Deployment
 
 
 def rollout_policy(
@@ -65,11 +66,11 @@ def _log_step(writer: EpisodeWriter, env, obs: dict, action: np.ndarray) -> None
 _WORKER: dict[str, GraspController] = {}
 
 
-def _init_worker(path: str, mode: str, seed: int, ddim_steps: int | None) -> None:
+def _init_worker(path: str, deployment: Deployment, seed: int) -> None:
     import torch
 
     torch.set_num_threads(1)
-    _WORKER["controller"] = load_controller(path, mode, seed, ddim_steps=ddim_steps)
+    _WORKER["controller"] = load_controller(path, deployment, seed)
 
 
 def _run(job: tuple[str, str, int, int, float, str | None]) -> tuple[str, int, bool, float]:
@@ -90,7 +91,7 @@ def _run(job: tuple[str, str, int, int, float, str | None]) -> tuple[str, int, b
 
 def evaluate_policy(
     path: str | Path,
-    mode: str,
+    deployment: Deployment,
     objects: list[str],
     trials: int,
     seed: int = 0,
@@ -98,22 +99,21 @@ def evaluate_policy(
     stage: str = "eval",
     max_seconds: float = 12.0,
     record_dir: Path | None = None,
-    ddim_steps: int | None = None,
 ) -> dict[str, list[tuple[bool, float]]]:
-    """``{object: [(success, max_lift m), ...]}`` over ``trials`` trials per object; with
-    ``record_dir`` each rollout is also written there as ``<object>_<trial>.mcap``;
-    ``ddim_steps`` overrides the checkpoint's DDIM steps per chunk."""
+    """``{object: [(success, max_lift m), ...]}`` over ``trials`` trials per object, the policy
+    deployed as ``deployment`` says; with ``record_dir`` each rollout is also written there as
+    ``<object>_<trial>.mcap``."""
     out_dir = None if record_dir is None else str(record_dir)
     jobs = [(k, stage, seed, t, max_seconds, out_dir) for k in objects for t in range(trials)]
     out: dict[str, list[tuple[bool, float]]] = {k: [] for k in objects}
     if workers <= 1:
-        _init_worker(str(path), mode, seed, ddim_steps)
+        _init_worker(str(path), deployment, seed)
         results = map(_run, jobs)
         for key, _, success, lift in results:
             out[key].append((success, lift))
         return out
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(workers, context, _init_worker, (str(path), mode, seed, ddim_steps)) as pool:
+    with ProcessPoolExecutor(workers, context, _init_worker, (str(path), deployment, seed)) as pool:
         for key, _, success, lift in pool.map(_run, jobs):
             out[key].append((success, lift))
     return out

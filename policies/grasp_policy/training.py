@@ -25,6 +25,7 @@ from torch.utils.data import DataLoader, SubsetRandomSampler
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.window_loader import WindowDataset, collate_windows
+from policies.grasp_policy.augment import random_turn, turn_about_base
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
 from policies.grasp_policy.model import CLOUD, CONFIG_FILE, FLANGE_ACTION, FLANGE_STATE, GraspPolicyModel
@@ -90,20 +91,25 @@ def add_flange_arrays(ds: WindowDataset) -> None:
 def window_stats(model: GraspPolicyModel, ds: WindowDataset, frames: np.ndarray) -> dict:
     """Min / max of the network's raw inputs and targets (:meth:`GraspPolicyModel.network_state`,
     :meth:`~GraspPolicyModel.network_action`) over the windows of the training ``frames``, every
-    window offset included, widened to ``min_range``."""
+    window offset included, also turned by the extreme and half augmentation angles
+    (``turn_augment``), widened to ``min_range``."""
     lo: dict[str, torch.Tensor] = {}
     hi: dict[str, torch.Tensor] = {}
+    a = model.cfg.turn_augment
+    angles = (0.0, -a, -a / 2, a / 2, a) if a > 0.0 else (0.0,)
     for i in range(0, frames.size, 1024):
         batch = ds.get_batch(frames[i : i + 1024])
-        centre = batch[CLOUD][:, -1].float().mean(dim=1)
-        values = {
-            STATE: model.network_state(batch[STATE], centre, batch.get(FLANGE_STATE)),
-            ACTION: model.network_action(batch[ACTION], centre, batch.get(FLANGE_ACTION)),
-        }
-        for key, v in values.items():
-            v = v.reshape(-1, v.shape[-1])
-            lo[key] = torch.minimum(lo[key], v.amin(0)) if key in lo else v.amin(0)
-            hi[key] = torch.maximum(hi[key], v.amax(0)) if key in hi else v.amax(0)
+        for angle in angles:
+            turned = turn_about_base(batch, torch.full((len(batch[STATE]),), angle)) if angle else batch
+            centre = turned[CLOUD][:, -1].float().mean(dim=1)
+            values = {
+                STATE: model.network_state(turned[STATE], centre, turned.get(FLANGE_STATE)),
+                ACTION: model.network_action(turned[ACTION], centre, turned.get(FLANGE_ACTION)),
+            }
+            for key, v in values.items():
+                v = v.reshape(-1, v.shape[-1])
+                lo[key] = torch.minimum(lo[key], v.amin(0)) if key in lo else v.amin(0)
+                hi[key] = torch.maximum(hi[key], v.amax(0)) if key in hi else v.amax(0)
     stats = {k: {"min": lo[k].numpy(), "max": hi[k].numpy()} for k in lo}
     return widened_stats(stats, model.cfg.min_range)
 
@@ -264,7 +270,7 @@ def train(
     model.train()
     while step < cfg.steps:
         for batch in loader:
-            loss = model.batch_loss(batch, generator)
+            loss = model.batch_loss(random_turn(batch, cfg.turn_augment, generator), generator)
             optim.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)

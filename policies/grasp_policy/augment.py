@@ -1,0 +1,67 @@
+"""Training augmentation: the whole grasp scene turned about the arm base's vertical axis.
+
+Turning the object, the arm and the hand together about the axis of ``fr3_joint1`` (the base
+frame's z axis through its origin) maps a demonstration onto another valid one: gravity and the
+table are unchanged by it, the arm's configuration only differs in joint 1 (plus the angle), and
+the scripted operator's grasps follow the object the same way (a side grasp faces the object
+radially, a top or face-aligned grasp turns with its yaw). With 10 demonstrations per object
+this supplies the intermediate object poses and yaws that the policy has to interpolate.
+
+What is turned, by the same angle per window: the point clouds (base frame, m), joint 1 of the
+arm in the states and actions (rad), and the flange poses of the flange action space (position
+and both rotation columns, :mod:`policies.grasp_policy.flange_space`). The Handroid joints are
+unchanged.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from policies.grasp_policy.model import CLOUD, FLANGE_ACTION, FLANGE_STATE
+from policies.grasp_policy.normalizer import ACTION, STATE
+
+JOINT1 = 0  # fr3_joint1's index in the state / action layout (arm 7 then Handroid 27)
+
+
+def _turn_xyz(v: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
+    """Turn the 3-vectors in the last dimension of ``v (B, ..., 3)`` about z; ``cos``, ``sin``
+    broadcast as ``(B, 1, ...)``."""
+    x, y = v[..., 0], v[..., 1]
+    return torch.stack([cos * x - sin * y, sin * x + cos * y, v[..., 2]], dim=-1)
+
+
+def turn_flange(pose: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
+    """Flange poses ``(B, T, 9)`` (position + two rotation columns) turned about the base z axis
+    by ``angle (B,)`` rad."""
+    c, s = torch.cos(angle)[:, None], torch.sin(angle)[:, None]
+    parts = [_turn_xyz(pose[..., k : k + 3], c, s) for k in (0, 3, 6)]
+    return torch.cat(parts, dim=-1)
+
+
+def turn_about_base(batch: dict[str, Any], angle: torch.Tensor) -> dict[str, Any]:
+    """A copy of a training ``batch`` (:class:`~handroid_data.window_loader.WindowDataset`
+    layout) with every window turned by its ``angle (B,)`` rad about the base z axis."""
+    out = dict(batch)
+    angle = angle.to(torch.float32)
+    c, s = torch.cos(angle)[:, None, None], torch.sin(angle)[:, None, None]
+    out[CLOUD] = _turn_xyz(batch[CLOUD].float(), c, s)
+    for key in (STATE, ACTION):
+        values = batch[key].float().clone()
+        values[..., JOINT1] += angle[:, None]
+        out[key] = values
+    for key in (FLANGE_STATE, FLANGE_ACTION):
+        if key in batch:
+            out[key] = turn_flange(batch[key].float(), angle)
+    return out
+
+
+def random_turn(batch: dict[str, Any], max_angle: float, generator: torch.Generator | None) -> dict[str, Any]:
+    """``batch`` turned by angles drawn uniformly from ``[-max_angle, max_angle]`` rad, one per
+    window; the batch itself when ``max_angle`` is 0."""
+    if max_angle <= 0.0:
+        return batch
+    n = batch[STATE].shape[0]
+    angle = (2.0 * torch.rand(n, generator=generator) - 1.0) * max_angle
+    return turn_about_base(batch, angle)
