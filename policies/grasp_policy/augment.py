@@ -5,7 +5,8 @@ frame's z axis through its origin) maps a demonstration onto another valid one: 
 table are unchanged by it, the arm's configuration only differs in joint 1 (plus the angle), and
 the scripted operator's grasps follow the object the same way (a side grasp faces the object
 radially, a top or face-aligned grasp turns with its yaw). With 10 demonstrations per object
-this supplies the intermediate object poses and yaws that the policy has to interpolate.
+it supplies intermediate object poses and yaws to learn from (on the 100 simulated
+demonstrations it did not raise the success rate: the figures are in the README).
 
 What is turned, by the same angle per window: the point clouds (base frame, m), joint 1 of the
 arm in the states and actions (rad), and the flange poses of the flange action space (position

@@ -43,7 +43,6 @@ class GraspController:
                 f"got {deployment.replan_every}"
             )
         self.model, self.deployment, self.seed = model.eval(), deployment, seed
-        self.mode = deployment.mode
         self.ensembler = TemporalEnsembler(cfg.n_action, cfg.net_action_dim, deployment.decay)
         self.ik = FlangeIK() if cfg.action_space == "flange" else None
         self.history: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=cfg.n_obs)
@@ -100,7 +99,7 @@ class GraspController:
                 self.ik.reset(state[:ARM_DOF])
         else:
             self.history.append(frame)
-        if self.mode == "ensemble":
+        if self.deployment.mode == "ensemble":
             if self.step % self.deployment.replan_every == 0:
                 self.ensembler.add(self.step, self.predict_chunk(cloud))
             action = self.ensembler.action(self.step)
