@@ -39,6 +39,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="rad: turn each training window about the arm base's vertical axis by up to this "
         "(default: the preset's)",
     )
+    p.add_argument(
+        "--clock-frames",
+        type=int,
+        default=None,
+        help="give the policy the episode's clock (control steps since the start, capped at this; "
+        "0: none; default: the preset's)",
+    )
+    p.add_argument(
+        "--task-loss-weight",
+        type=float,
+        default=None,
+        help="weight of the auxiliary loss that names the task from the cloud feature "
+        "(0: none; default: the preset's)",
+    )
     p.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the preset's)")
     p.add_argument("--lr", type=float, default=None, help="peak learning rate (default: the preset's)")
     p.add_argument("--batch-size", type=int, default=None)
@@ -70,6 +84,8 @@ def _train(args: argparse.Namespace) -> int:
         ("--action-space", "action_space"),
         ("--n-obs", "n_obs"),
         ("--turn-augment", "turn_augment"),
+        ("--clock-frames", "clock_frames"),
+        ("--task-loss-weight", "task_loss_weight"),
     ):
         value = getattr(args, key)
         if value is not None:

@@ -53,17 +53,19 @@ def test_encoders_and_noise_model_shapes():
         model = GraspDiffusion(cfg)
         assert (cfg.net_state_dim, cfg.net_action_dim) == (43, 36)  # flange space: + flange pose
         states, cloud = torch.zeros(3, cfg.n_obs, cfg.net_state_dim), torch.rand(3, cfg.n_points, 3)
-        cond = model.condition(states, cloud)
-        assert cond.shape == (3, cfg.cloud_feature_dim + 3 + cfg.proprio_feature_dim)
+        anchor = torch.rand(3, 3)
+        cond = model.condition(states, cloud, anchor)
+        # cloud feature, centre, displacement from the anchor, proprioception
+        assert cond.shape == (3, cfg.cloud_feature_dim + 6 + cfg.proprio_feature_dim)
         out = model.unet(torch.zeros(3, cfg.horizon, 36), torch.tensor([0, 5, 99]), cond)
         assert out.shape == (3, cfg.horizon, 36)
-        assert model.sample(states, cloud, num_steps=2).shape == (3, cfg.horizon, 36)
+        assert model.sample(states, cloud, num_steps=2, anchor=anchor).shape == (3, cfg.horizon, 36)
     with pytest.raises(GraspConfigError, match=r"cloud: expected shape \(B, 512, 3\), got \(3, 100, 3\)"):
-        model.condition(states, torch.zeros(3, 100, 3))
+        model.condition(states, torch.zeros(3, 100, 3), anchor)
 
 
 def test_loss_averages_over_unpadded_steps_only():
-    cfg = make_config("tiny", prediction_type="epsilon")
+    cfg = make_config("tiny", prediction_type="epsilon", action_space="joint")
     model = GraspDiffusion(cfg)
     states, cloud = torch.zeros(2, cfg.n_obs, cfg.net_state_dim), torch.rand(2, cfg.n_points, 3)
     actions = torch.rand(2, cfg.horizon, cfg.net_action_dim) * 2 - 1
@@ -138,9 +140,9 @@ def test_save_load_round_trip_gives_identical_actions(tmp_path):
     loaded = GraspPolicyModel.load(tmp_path / "ckpt")
     states = torch.rand(1, cfg.n_obs, cfg.state_dim)
     cloud = torch.rand(1, cfg.n_points, 3) * 0.1 + torch.tensor([0.5, 0.0, 0.05])
-    flange = torch.rand(1, cfg.n_obs, 9)
-    a = model.predict_chunk(states, cloud, torch.Generator().manual_seed(7), flange)
-    b = loaded.predict_chunk(states, cloud, torch.Generator().manual_seed(7), flange)
+    flange, anchor = torch.rand(1, cfg.n_obs, 9), torch.tensor([[0.5, 0.0, 0.04]])
+    a = model.predict_chunk(states, cloud, torch.Generator().manual_seed(7), flange, anchor=anchor)
+    b = loaded.predict_chunk(states, cloud, torch.Generator().manual_seed(7), flange, anchor=anchor)
     assert a.shape == (1, cfg.n_action, cfg.net_action_dim)
     assert torch.equal(a, b)
     with pytest.raises(CheckpointError, match=r"expected a grasp-policy checkpoint with config.json"):
@@ -149,11 +151,17 @@ def test_save_load_round_trip_gives_identical_actions(tmp_path):
 
 def test_window_batches_have_masks_and_successful_only(tmp_path):
     from handroid_data.window_loader import WindowDataset
-    from policies.grasp_policy.training import TrainingError, add_flange_arrays, training_frames
+    from policies.grasp_policy.training import (
+        TrainingError,
+        add_anchor_array,
+        add_flange_arrays,
+        training_frames,
+    )
 
     root = make_dataset(tmp_path, n_episodes=2, seconds=1.0, failed=(1,))
     ds = WindowDataset(root, 2, 16, action_offset=-1)
     add_flange_arrays(ds)
+    add_anchor_array(ds)
     batch = ds.get_batch([0, len(ds) - 1])
     assert batch["action.flange"].shape == (2, 16, 9) and batch["observation.flange"].shape == (2, 2, 9)
     assert batch["observation.state"].shape == (2, 2, 34)
@@ -163,7 +171,7 @@ def test_window_batches_have_masks_and_successful_only(tmp_path):
     assert batch["action_is_pad"][1].sum() == 14  # last frame: only 2 actions left (offset -1)
     frames, episodes = training_frames(ds, successful_only=True)
     assert episodes == 1 and set(ds.arrays["episode_index"][frames].tolist()) == {0}
-    assert GraspPolicyModel(make_config("tiny")).batch_loss(batch).ndim == 0
+    assert GraspPolicyModel(make_config("tiny")).batch_loss(batch)["denoise"].ndim == 0
     all_failed = make_dataset(tmp_path / "b", n_episodes=1, seconds=1.0, failed=(0,))
     with pytest.raises(TrainingError, match=r"field 'success': expected some episodes labelled true"):
         training_frames(WindowDataset(all_failed, 2, 16), successful_only=True)
@@ -316,40 +324,60 @@ def test_flange_space_fk_ik_round_trip():
     np.testing.assert_allclose(noisy.T @ noisy, np.eye(3), atol=1e-12)
 
 
-def test_flange_space_targets_are_relative_to_the_current_cloud_and_stats_cover_every_window(tmp_path):
+def test_flange_space_targets_are_relative_to_the_first_cloud_and_stats_cover_every_window(tmp_path):
     """In flange space the modelled positions are the commanded flange positions minus the
-    current frame's cloud centre, the proprio input gains the measured flange pose, and the
-    normaliser's statistics equal a brute-force pass over every window (padded ones included)."""
+    anchor, the cloud centre at the episode's first frame (``flange_frame="start"``; the current
+    frame's with "current"), the proprio input gains the measured flange pose, the object's
+    displacement from the anchor conditions the network, and the normaliser's statistics equal
+    a brute-force pass over every window (padded ones included)."""
     from handroid_data.window_loader import DatasetFormatError, WindowDataset, collate_windows
     from policies.grasp_policy.flange_space import flange_targets
-    from policies.grasp_policy.training import add_flange_arrays, training_frames, window_stats
+    from policies.grasp_policy.training import (
+        add_anchor_array,
+        add_flange_arrays,
+        training_frames,
+        window_stats,
+    )
 
     cfg = make_config("tiny", action_space="flange")
-    assert (cfg.net_state_dim, cfg.net_action_dim) == (43, 36)
+    assert (cfg.net_state_dim, cfg.net_action_dim) == (43, 36) and cfg.flange_frame == "start"
     root = make_dataset(tmp_path, n_episodes=2, seconds=1.0)
     ds = WindowDataset(root, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
     add_flange_arrays(ds)
+    add_anchor_array(ds)
     with pytest.raises(DatasetFormatError, match=r"key 'action.flange' exists already"):
         ds.add_array("action.flange", np.zeros((len(ds), 9)), "action")
     with pytest.raises(DatasetFormatError, match=r"expected \d+ frames windowed like an existing key, got 3"):
         ds.add_array("action.other", np.zeros((3, 9)), "action")
     model = GraspPolicyModel(cfg)
-    batch = collate_windows([ds[0], ds[20]])
+    second = int(np.flatnonzero(ds.arrays["episode_index"] == 1)[0])  # episode 1's first frame
+    batch = collate_windows([ds[0], ds[20], ds[second + 9]])
+    first = [ds[0]["observation.point_cloud"][-1].mean(0), ds[second]["observation.point_cloud"][-1].mean(0)]
+    anchor = batch["observation.anchor"]
+    torch.testing.assert_close(anchor, torch.stack([first[0], first[0], first[1]]).float())
     centre = batch["observation.point_cloud"][:, -1].mean(dim=1)
-    net = model.network_action(batch["action"], centre, batch["action.flange"])
+    assert float((centre[1] - anchor[1]).norm()) > 0.01  # the synthetic object rises 2 cm/s
+    assert model.origin(centre, anchor) is not centre
+    net = model.network_action(batch["action"], model.origin(centre, anchor), batch["action.flange"])
     flange = flange_targets(batch["action"][1, :, :7].numpy())
-    np.testing.assert_allclose(net[1, :, :3].numpy() + centre[1].numpy(), flange[:, :3], atol=1e-5)
+    np.testing.assert_allclose(net[1, :, :3].numpy() + anchor[1].numpy(), flange[:, :3], atol=1e-5)
     np.testing.assert_allclose(net[1, :, 3:9].numpy(), flange[:, 3:], atol=1e-5)
     torch.testing.assert_close(net[..., 9:], batch["action"][..., 7:])
-    states = model.network_state(batch["observation.state"], centre, batch["observation.flange"])
-    assert states.shape == (2, cfg.n_obs, 43)
-    ee = batch["observation.ee_pose"][..., :3] - centre[:, None]
-    torch.testing.assert_close(states[..., 34:37], ee)
+    states = model.network_state(batch["observation.state"], anchor, batch["observation.flange"])
+    assert states.shape == (3, cfg.n_obs, 43)
+    torch.testing.assert_close(states[..., 34:37], batch["observation.ee_pose"][..., :3] - anchor[:, None])
+    feature = model.diffusion.cloud_feature(batch["observation.point_cloud"][:, -1], anchor)
+    assert model.diffusion.cloud_dim == cfg.cloud_feature_dim + 6
+    torch.testing.assert_close(feature[:, -3:], (centre - anchor) / cfg.cloud_center_scale)
+    current = GraspPolicyModel(make_config("tiny", flange_frame="current"))
+    assert (
+        current.origin(centre, anchor) is centre and current.diffusion.cloud_dim == cfg.cloud_feature_dim + 3
+    )
 
     frames, _ = training_frames(ds, successful_only=False)
     stats = window_stats(model, ds, frames)
     each = [
-        model.network_action(b["action"], b["observation.point_cloud"][:, -1].mean(1), b["action.flange"])
+        model.network_action(b["action"], b["observation.anchor"], b["action.flange"])
         for b in (collate_windows([ds[int(i)]]) for i in frames)
     ]
     each = torch.cat([e.reshape(-1, 36) for e in each]).numpy()
@@ -361,8 +389,12 @@ def test_flange_space_targets_are_relative_to_the_current_cloud_and_stats_cover_
     np.testing.assert_allclose(stats["action"]["max"], wide["action"]["max"], atol=1e-5)
     with pytest.raises(GraspConfigError, match=r"action_space 'flange': expected flange targets"):
         model.network_action(batch["action"], centre, None)
+    with pytest.raises(GraspConfigError, match=r"flange_frame 'start': expected the anchor"):
+        model.origin(centre, None)
     with pytest.raises(GraspConfigError, match=r"action_space: expected one of \['joint', 'flange'\]"):
         make_config("tiny", action_space="cartesian")
+    with pytest.raises(GraspConfigError, match=r"flange_frame: expected one of \['start', 'current'\]"):
+        make_config("tiny", flange_frame="object")
 
 
 @pytest.mark.slow
@@ -395,12 +427,18 @@ def test_turn_about_base_is_the_arm_turned_by_joint_one(tmp_path):
     from handroid_data.window_loader import WindowDataset, collate_windows
     from policies.grasp_policy.augment import random_turn, turn_about_base
     from policies.grasp_policy.flange_space import flange_targets
-    from policies.grasp_policy.training import add_flange_arrays, training_frames, window_stats
+    from policies.grasp_policy.training import (
+        add_anchor_array,
+        add_flange_arrays,
+        training_frames,
+        window_stats,
+    )
 
     cfg = make_config("tiny", action_space="flange", turn_augment=0.3)
     root = make_dataset(tmp_path, n_episodes=2, seconds=1.0)
     ds = WindowDataset(root, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
     add_flange_arrays(ds)
+    add_anchor_array(ds)
     batch = collate_windows([ds[3], ds[25]])
     angle = torch.tensor([0.3, -0.15])  # angles window_stats samples
     turned = turn_about_base(batch, angle)
@@ -411,6 +449,8 @@ def test_turn_about_base_is_the_arm_turned_by_joint_one(tmp_path):
         rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         cloud = batch["observation.point_cloud"][b].numpy()
         np.testing.assert_allclose(turned["observation.point_cloud"][b].numpy(), cloud @ rz.T, atol=1e-6)
+        anchor = batch["observation.anchor"][b].numpy()
+        np.testing.assert_allclose(turned["observation.anchor"][b].numpy(), rz @ anchor, atol=1e-6)
     torch.testing.assert_close(
         turned["observation.state"][..., 1:], batch["observation.state"][..., 1:].float()
     )
@@ -423,8 +463,64 @@ def test_turn_about_base_is_the_arm_turned_by_joint_one(tmp_path):
     model = GraspPolicyModel(cfg)
     frames, _ = training_frames(ds, successful_only=False)
     stats = window_stats(model, ds, frames)
-    centre = turned["observation.point_cloud"][:, -1].mean(1)
-    net = model.network_action(turned["action"], centre, turned["action.flange"]).reshape(-1, 36).numpy()
+    net = model.network_action(turned["action"], turned["observation.anchor"], turned["action.flange"])
+    net = net.reshape(-1, 36).numpy()
     assert (net >= stats["action"]["min"] - 1e-5).all() and (net <= stats["action"]["max"] + 1e-5).all()
     with pytest.raises(GraspConfigError, match=r"turn_augment: expected an angle in \[0, pi\] rad"):
         make_config("tiny", turn_augment=-0.1)
+
+
+def test_clock_input_is_the_frame_index_in_training_and_the_step_count_at_deployment(tmp_path):
+    from handroid_data.window_loader import WindowDataset
+    from policies.grasp_policy.controller import GraspController
+    from policies.grasp_policy.training import add_clock_array
+
+    ds = WindowDataset(make_dataset(tmp_path, n_episodes=1, seconds=1.0), 2, 16, action_offset=-1)
+    add_clock_array(ds)
+    clock = ds.get_batch([0, 5])["observation.clock"]
+    assert clock.shape == (2, 2, 1) and clock[..., 0].tolist() == [
+        [0.0, 0.0],
+        [4.0, 5.0],
+    ]  # padded as the state
+
+    cfg = make_config("tiny", action_space="joint", clock_frames=3)
+    assert cfg.net_state_dim == 35
+    model = GraspPolicyModel(cfg)
+    stats = {"observation.state": {"min": -np.ones(35), "max": np.ones(35)}}
+    stats["action"] = {"min": -np.ones(34), "max": np.ones(34)}
+    model.normalizer.set_stats(widened_stats(stats, 1e-3))
+    seen = []
+    original = model.predict_chunk
+
+    def spy(states, cloud, generator=None, flange=None, clock=None, anchor=None):
+        seen.append(clock[0, :, 0].tolist())
+        assert model.network_state(states, cloud.mean(1), flange, clock)[0, :, -1].max() <= 3.0  # capped
+        return original(states, cloud, generator, flange, clock, anchor)
+
+    model.predict_chunk = spy
+    controller = GraspController(model)
+    obs = {"state": np.zeros(34, np.float32), "point_cloud": np.random.default_rng(0).random((512, 3))}
+    for _ in range(5):
+        controller.act(obs)
+    assert seen == [[0, 0], [0, 1], [1, 2], [2, 3], [3, 4]]
+    controller.reset()
+    controller.act(obs)
+    assert seen[-1] == [0, 0]
+    with pytest.raises(GraspConfigError, match=r"clock_frames > 0: expected the clock"):
+        model.network_state(torch.zeros(1, 2, 34), torch.zeros(1, 3), None)
+
+
+@pytest.mark.slow
+def test_task_head_learns_to_name_the_object_from_the_cloud(tmp_path):
+    """Two episodes of two objects (different clouds): the auxiliary cross-entropy falls from
+    about ln 2 toward zero, is logged beside the denoising loss, and the head is not saved."""
+    from policies.grasp_policy.training import train
+
+    root = make_dataset(tmp_path, n_episodes=2, seconds=1.0, objects=("apple", "sheep"))
+    cfg = make_config("tiny", steps=60, lr=3e-3, task_loss_weight=1.0)
+    train(cfg, root, tmp_path / "run", progress=False)
+    curves = json.loads((tmp_path / "run" / "loss.json").read_text())
+    assert len(curves["task_loss"]) == len(curves["loss"]) == 60
+    assert np.mean(curves["task_loss"][:5]) > 0.4 and np.mean(curves["task_loss"][-10:]) < 0.05
+    loaded = GraspPolicyModel.load(tmp_path / "run")
+    assert not [k for k in loaded.state_dict() if "task" in k]

@@ -21,12 +21,14 @@ def joints(t: float, phase: float) -> tuple[np.ndarray, np.ndarray]:
     return arm, hand
 
 
-def write_episode(path: Path, seconds: float, phase: float, y: float, success: bool) -> Path:
-    meta = EpisodeMetadata(embodiment="hand", task="grasp", object="apple", source="synthetic", seed=0)
+def write_episode(
+    path: Path, seconds: float, phase: float, y: float, success: bool, obj: str = "apple"
+) -> Path:
+    meta = EpisodeMetadata(embodiment="hand", task="grasp", object=obj, source="synthetic", seed=0)
     points = np.random.default_rng(int(phase * 100)).normal(0.0, 0.03, (512, 3))
     with EpisodeWriter(path, meta) as w:
         w.log_event(0.0, "start")
-        w.log_event(0.0, "task", text="grasp the apple and lift it")
+        w.log_event(0.0, "task", text=f"grasp the {obj} and lift it")
         for k in range(int(round(seconds * RATE)) + 1):
             t = k / RATE
             arm, hand = joints(t, phase)
@@ -43,14 +45,25 @@ def write_episode(path: Path, seconds: float, phase: float, y: float, success: b
     return path
 
 
-def make_dataset(tmp: Path, n_episodes: int = 2, seconds: float = 2.0, failed: tuple[int, ...] = ()) -> Path:
+def make_dataset(
+    tmp: Path,
+    n_episodes: int = 2,
+    seconds: float = 2.0,
+    failed: tuple[int, ...] = (),
+    objects: tuple[str, ...] = ("apple",),
+) -> Path:
     """Convert ``n_episodes`` synthetic episodes into ``tmp/dataset``; episodes in ``failed`` are
-    labelled unsuccessful."""
+    labelled unsuccessful; episode ``i`` grasps ``objects[i % len(objects)]`` (its task text)."""
     rec = tmp / "rec"
     rec.mkdir(parents=True, exist_ok=True)
     for i in range(n_episodes):
         write_episode(
-            rec / f"ep{i}.mcap", seconds, phase=0.7 * i, y=-0.03 + 0.06 * i, success=i not in failed
+            rec / f"ep{i}.mcap",
+            seconds,
+            phase=0.7 * i,
+            y=-0.03 + 0.06 * i,
+            success=i not in failed,
+            obj=objects[i % len(objects)],
         )
     report = convert([rec], tmp / "dataset", fps=RATE, repo_id="local/test_grasp", progress=False)
     assert not report.skipped, report.summary()

@@ -10,8 +10,8 @@ demonstrations it did not raise the success rate: the figures are in the README)
 
 What is turned, by the same angle per window: the point clouds (base frame, m), joint 1 of the
 arm in the states and actions (rad), and the flange poses of the flange action space (position
-and both rotation columns, :mod:`policies.grasp_policy.flange_space`). The Handroid joints are
-unchanged.
+and both rotation columns, :mod:`policies.grasp_policy.flange_space`) and its anchor point. The
+Handroid joints are unchanged.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any
 
 import torch
 
-from policies.grasp_policy.model import CLOUD, FLANGE_ACTION, FLANGE_STATE
+from policies.grasp_policy.model import ANCHOR, CLOUD, FLANGE_ACTION, FLANGE_STATE
 from policies.grasp_policy.normalizer import ACTION, STATE
 
 JOINT1 = 0  # fr3_joint1's index in the state / action layout (arm 7 then Handroid 27)
@@ -55,6 +55,8 @@ def turn_about_base(batch: dict[str, Any], angle: torch.Tensor) -> dict[str, Any
     for key in (FLANGE_STATE, FLANGE_ACTION):
         if key in batch:
             out[key] = turn_flange(batch[key].float(), angle)
+    if ANCHOR in batch:
+        out[ANCHOR] = _turn_xyz(batch[ANCHOR].float(), c[:, 0, 0], s[:, 0, 0])
     return out
 
 

@@ -18,6 +18,7 @@ from handroid_data.errors import HandroidError
 from policies.grasp_policy.flange_space import ARM_DOF, FLANGE_DIM
 
 ACTION_SPACES = ("joint", "flange")
+FLANGE_FRAMES = ("start", "current")
 PREDICTION_TYPES = ("sample", "epsilon")
 
 
@@ -67,6 +68,12 @@ class GraspPolicyConfig:
     # joint targets by IK at deployment; "joint": the seven arm joint targets themselves. On the
     # 100 demonstrations: 64 % against 33 % on 100 held-out poses (temporal ensembling).
     action_space: str = "flange"
+    # flange space: the point the flange positions are relative to. "start": the cloud centre at
+    # the episode's first frame (where the object stood), and the object's displacement from
+    # there is one more conditioning feature; "current": the current frame's centre, which moves
+    # with a held object, so that an error in the relative target drags the object and the target
+    # with it (on the 100 demonstrations it pulled lifted objects back toward the base)
+    flange_frame: str = "start"
     # training
     batch_size: int = 64
     lr: float = 1e-3
@@ -81,6 +88,14 @@ class GraspPolicyConfig:
     # from [-turn_augment, turn_augment] (:mod:`policies.grasp_policy.augment`); 0 turns nothing.
     # 0.3 scored 62 % against 64 % without (temporal ensembling, 100 held-out poses).
     turn_augment: float = 0.0
+    # frames: with N > 0 the episode's clock (control steps since the start, the dataset's
+    # frame_index, capped at N) is one more proprioceptive input per frame, so that the policy
+    # knows how far along the grasp it is where the state alone does not say (the arm at rest
+    # while the hand closes, the hand pre-shaped on the way down); 0: no clock (the paper's inputs)
+    clock_frames: int = 0
+    # weight of an auxiliary loss in training: a linear head on the cloud feature (and centre)
+    # names the episode's task (which object), cross-entropy; deployment reads no task. 0: none
+    task_loss_weight: float = 0.0
     seed: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -102,6 +117,23 @@ class GraspPolicyConfig:
             raise GraspConfigError(
                 f"GraspPolicyConfig.action_space: expected one of {list(ACTION_SPACES)}, "
                 f"got {self.action_space!r}"
+            )
+        if (
+            isinstance(self.clock_frames, bool)
+            or not isinstance(self.clock_frames, int)
+            or self.clock_frames < 0
+        ):
+            raise GraspConfigError(
+                f"GraspPolicyConfig.clock_frames: expected an integer >= 0, got {self.clock_frames!r}"
+            )
+        if not self.task_loss_weight >= 0.0:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.task_loss_weight: expected a weight >= 0, got {self.task_loss_weight!r}"
+            )
+        if self.flange_frame not in FLANGE_FRAMES:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.flange_frame: expected one of {list(FLANGE_FRAMES)}, "
+                f"got {self.flange_frame!r}"
             )
         if not 0.0 <= self.turn_augment <= math.pi:
             raise GraspConfigError(
@@ -126,8 +158,15 @@ class GraspPolicyConfig:
     @property
     def net_state_dim(self) -> int:
         """Per-frame proprioceptive input of the network: the state, plus the flange pose (9) in
-        flange space."""
-        return self.state_dim + (FLANGE_DIM if self.action_space == "flange" else 0)
+        flange space, plus the clock (1) with ``clock_frames``."""
+        return (
+            self.state_dim + (FLANGE_DIM if self.action_space == "flange" else 0) + int(self.clock_frames > 0)
+        )
+
+    @property
+    def uses_anchor(self) -> bool:
+        """Whether flange positions are relative to the episode's first cloud centre."""
+        return self.action_space == "flange" and self.flange_frame == "start"
 
     @property
     def net_action_dim(self) -> int:
@@ -142,7 +181,8 @@ class GraspPolicyConfig:
     def from_dict(cls, data: dict[str, Any]) -> GraspPolicyConfig:
         # checkpoints saved before a field existed: its old behaviour ("relative_actions" was removed)
         saved = {k: v for k, v in data.items() if k != "relative_actions"}
-        data = {"action_space": "joint", "turn_augment": 0.0, **saved}
+        old = {"action_space": "joint", "turn_augment": 0.0, "clock_frames": 0, "task_loss_weight": 0.0}
+        data = {**old, "flange_frame": "current", **saved}
         names = {f.name: f for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - set(names))
         if unknown:

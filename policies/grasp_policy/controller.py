@@ -7,9 +7,12 @@ receding horizon) is a :class:`~policies.grasp_policy.deployment.Deployment`; en
 :class:`~policies.grasp_policy.ensembling.TemporalEnsembler`.
 
 The proprioceptive history holds the last ``n_obs`` states; at the first step it is filled
-with the first state, as the training windows are padded at an episode's start. A policy in
-the flange action space also reads ``ee_pose`` (7,), ensembles flange-space chunks and turns
-the executed flange target into arm joint targets with IK (:class:`FlangeIK`).
+with the first state, as the training windows are padded at an episode's start. A policy with
+a clock input (``clock_frames``) reads the controller's step count since :meth:`reset` as the
+frame index. A policy in the flange action space also reads ``ee_pose`` (7,), ensembles
+flange-space chunks and turns the executed flange target into arm joint targets with IK
+(:class:`FlangeIK`); its anchor (``flange_frame`` "start") is the first observation's cloud
+centre.
 """
 
 from __future__ import annotations
@@ -45,10 +48,11 @@ class GraspController:
         self.model, self.deployment, self.seed = model.eval(), deployment, seed
         self.ensembler = TemporalEnsembler(cfg.n_action, cfg.net_action_dim, deployment.decay)
         self.ik = FlangeIK() if cfg.action_space == "flange" else None
-        self.history: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=cfg.n_obs)
+        self.history: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=cfg.n_obs)
         self.queue: deque[np.ndarray] = deque()
         self.generator = torch.Generator()
         self.step = 0
+        self.anchor: torch.Tensor | None = None  # (1, 3) m: the first cloud's centre (flange_frame)
         self.reset()
 
     def reset(self) -> None:
@@ -58,6 +62,7 @@ class GraspController:
         self.ensembler.reset()
         self.generator.manual_seed(self.seed)
         self.step = 0
+        self.anchor = None
         if self.ik is not None:
             self.ik.reset()
 
@@ -84,17 +89,21 @@ class GraspController:
 
     def predict_chunk(self, cloud: np.ndarray) -> np.ndarray:
         """The chunk ``(n_action, net_action_dim)`` from the current history and ``cloud``."""
-        states = torch.from_numpy(np.stack([s for s, _ in self.history]))[None]
-        flange = torch.from_numpy(np.stack([f for _, f in self.history]))[None]
-        chunk = self.model.predict_chunk(states, torch.from_numpy(cloud)[None], self.generator, flange)
+        states, flange, clock = (
+            torch.from_numpy(np.stack(parts))[None] for parts in zip(*self.history, strict=True)
+        )
+        cloud = torch.from_numpy(cloud)[None]
+        chunk = self.model.predict_chunk(states, cloud, self.generator, flange, clock, self.anchor)
         return chunk[0].numpy().astype(np.float64)
 
     def act(self, obs: dict) -> np.ndarray:
         """Joint targets ``(action_dim,)`` (rad / m) for this control step."""
         state, cloud, flange = self._check(obs)
-        frame = (state, flange)  # the flange pose (9,) is zeros in the joint action space
+        # the flange pose (9,) is zeros in the joint action space; the clock unread without clock_frames
+        frame = (state, flange, np.array([self.step], np.float32))
         if not self.history:
             self.history.extend([frame] * self.history.maxlen)
+            self.anchor = torch.from_numpy(cloud.mean(axis=0))[None]
             if self.ik is not None:
                 self.ik.reset(state[:ARM_DOF])
         else:

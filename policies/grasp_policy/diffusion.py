@@ -29,7 +29,7 @@ class GraspDiffusion(nn.Module):
         self.cfg = cfg
         self.cloud_encoder = make_cloud_encoder(cfg)
         self.proprio_encoder = ProprioEncoder(cfg)
-        cond_dim = self.cloud_encoder.out_dim + 3 + self.proprio_encoder.out_dim
+        cond_dim = self.cloud_dim + self.proprio_encoder.out_dim
         self.unet = ConditionalUnet1D(
             cfg.net_action_dim,
             cond_dim,
@@ -54,15 +54,33 @@ class GraspDiffusion(nn.Module):
                 f"{name}: expected shape (B, {', '.join(map(str, shape))}), got {tuple(x.shape)}"
             )
 
-    def condition(self, states: torch.Tensor, cloud: torch.Tensor) -> torch.Tensor:
-        """Global condition ``(B, cond_dim)``: cloud feature, cloud centre, proprio feature."""
+    @property
+    def cloud_dim(self) -> int:
+        """Width of :meth:`cloud_feature`: the encoder's feature, the centre (3) and, with an
+        anchor (:attr:`GraspPolicyConfig.uses_anchor`), the displacement from it (3)."""
+        return self.cloud_encoder.out_dim + (6 if self.cfg.uses_anchor else 3)
+
+    def cloud_feature(self, cloud: torch.Tensor, anchor: torch.Tensor | None = None) -> torch.Tensor:
+        """``(B, cloud_dim)``: the encoder's feature of the centred, scaled cloud, then its
+        centre ``(c - cloud_center_ref) / cloud_center_scale``, then with an anchor (the cloud
+        centre at the episode's first frame, ``(B, 3)`` m) ``(c - anchor) / cloud_center_scale``."""
         cfg = self.cfg
-        self._check("states", states, (cfg.n_obs, cfg.net_state_dim))
         self._check("cloud", cloud, (cfg.n_points, 3))
         centre = cloud.mean(dim=1)
         local = (cloud - centre[:, None, :]) / cfg.cloud_scale
-        centre_feat = (centre - self.center_ref) / cfg.cloud_center_scale
-        return torch.cat([self.cloud_encoder(local), centre_feat, self.proprio_encoder(states)], dim=-1)
+        parts = [self.cloud_encoder(local), (centre - self.center_ref) / cfg.cloud_center_scale]
+        if cfg.uses_anchor:
+            if anchor is None:
+                raise GraspConfigError("flange_frame 'start': expected the anchor (B, 3), got none")
+            parts.append((centre - anchor) / cfg.cloud_center_scale)
+        return torch.cat(parts, dim=-1)
+
+    def condition(
+        self, states: torch.Tensor, cloud: torch.Tensor, anchor: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Global condition ``(B, cond_dim)``: :meth:`cloud_feature`, proprio feature."""
+        self._check("states", states, (self.cfg.n_obs, self.cfg.net_state_dim))
+        return torch.cat([self.cloud_feature(cloud, anchor), self.proprio_encoder(states)], dim=-1)
 
     def loss(
         self,
@@ -71,11 +89,13 @@ class GraspDiffusion(nn.Module):
         actions: torch.Tensor,
         action_is_pad: torch.Tensor | None = None,
         generator: torch.Generator | None = None,
+        cond: torch.Tensor | None = None,
+        anchor: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """DDPM denoising MSE of the ``prediction_type`` target (the clean chunk or the noise),
-        padded action steps left out."""
+        padded action steps left out; ``cond`` is :meth:`condition`'s, if computed already."""
         self._check("actions", actions, (self.cfg.horizon, self.cfg.net_action_dim))
-        cond = self.condition(states, cloud)
+        cond = self.condition(states, cloud, anchor) if cond is None else cond
         b = actions.shape[0]
         noise = torch.randn(actions.shape, generator=generator, device=actions.device, dtype=actions.dtype)
         steps = torch.randint(
@@ -97,9 +117,10 @@ class GraspDiffusion(nn.Module):
         cloud: torch.Tensor,
         generator: torch.Generator | None = None,
         num_steps: int | None = None,
+        anchor: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """DDIM sampling of normalised actions ``(B, horizon, net_action_dim)``."""
-        cond = self.condition(states, cloud)
+        cond = self.condition(states, cloud, anchor)
         shape = (states.shape[0], self.cfg.horizon, self.cfg.net_action_dim)
         x = torch.randn(shape, generator=generator, device=states.device, dtype=states.dtype)
         scheduler = self.sample_scheduler

@@ -24,6 +24,9 @@ from policies.grasp_policy.normalizer import ACTION, STATE, MinMaxNormalizer
 
 CLOUD = "observation.point_cloud"
 FLANGE_STATE, FLANGE_ACTION = "observation.flange", "action.flange"  # derived: flange_space
+CLOCK = "observation.clock"  # derived: frame_index capped at clock_frames (GraspPolicyConfig)
+ANCHOR = "observation.anchor"  # derived: the cloud centre at the episode's first frame (flange_frame)
+TASK = "task_index"
 CONFIG_FILE, WEIGHTS_FILE = "config.json", "model.safetensors"
 
 
@@ -40,25 +43,41 @@ class GraspPolicyModel(nn.Module):
         self.normalizer = MinMaxNormalizer(cfg.net_state_dim, cfg.net_action_dim)
         self.diffusion = GraspDiffusion(cfg)
 
+    def origin(self, centre: torch.Tensor, anchor: torch.Tensor | None) -> torch.Tensor:
+        """The point ``(B, 3)`` (m, base frame) flange positions are taken relative to
+        (``flange_frame``): the ``anchor`` (the cloud centre at the episode's first frame) or the
+        current cloud ``centre``."""
+        if not self.cfg.uses_anchor:
+            return centre
+        return _required(anchor, "the anchor (B, 3)", "flange_frame 'start'").float()
+
     def network_state(
-        self, states: torch.Tensor, centre: torch.Tensor, flange: torch.Tensor | None
+        self,
+        states: torch.Tensor,
+        origin: torch.Tensor,
+        flange: torch.Tensor | None,
+        clock: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """The network's raw proprioceptive input ``(B, n_obs, net_state_dim)`` from raw ``states
         (B, n_obs, S)``; in flange space followed by the measured ``flange (B, n_obs, 9)`` pose,
-        its position taken relative to the cloud ``centre (B, 3)`` (m)."""
-        states = states.float()
-        if self.cfg.action_space == "joint":
-            return states
-        flange = _required(flange, "flange poses (B, n_obs, 9)").float()
-        pos = flange[..., :3] - centre[:, None, :]
-        return torch.cat([states, pos, flange[..., 3:]], dim=-1)
+        its position taken relative to ``origin (B, 3)`` (m, :meth:`origin`); with
+        ``clock_frames`` followed by the ``clock (B, n_obs, 1)`` (control steps since the
+        episode's start, capped at ``clock_frames``)."""
+        parts = [states.float()]
+        if self.cfg.action_space == "flange":
+            flange = _required(flange, "flange poses (B, n_obs, 9)").float()
+            parts += [flange[..., :3] - origin[:, None, :], flange[..., 3:]]
+        if self.cfg.clock_frames:
+            clock = _required(clock, "the clock (B, n_obs, 1)", "clock_frames > 0").float()
+            parts.append(clock.clamp(0.0, float(self.cfg.clock_frames)))
+        return torch.cat(parts, dim=-1)
 
     def network_action(
-        self, actions: torch.Tensor, centre: torch.Tensor, targets: torch.Tensor | None
+        self, actions: torch.Tensor, origin: torch.Tensor, targets: torch.Tensor | None
     ) -> torch.Tensor:
         """What the network models for raw ``actions (B, T, A)``: the actions, or in flange space
-        the commanded flange ``targets (B, T, 9)`` (position relative to the cloud ``centre (B,
-        3)`` of the current frame, rotation absolute) and the Handroid targets.
+        the commanded flange ``targets (B, T, 9)`` (position relative to ``origin (B, 3)``,
+        :meth:`origin`; rotation absolute) and the Handroid targets.
 
         (Flange targets relative to the measured flange pose instead fit the training windows
         better open-loop, 6 mm against 10 mm median, but scored 15 % against 70 % on 20
@@ -67,25 +86,45 @@ class GraspPolicyModel(nn.Module):
         if self.cfg.action_space == "joint":
             return actions
         targets = _required(targets, "flange targets (B, T, 9)").float()
-        pos = targets[..., :3] - centre[:, None, :]
+        pos = targets[..., :3] - origin[:, None, :]
         return torch.cat([pos, targets[..., 3:], actions[..., ARM_DOF:]], dim=-1)
 
-    def batch_loss(self, batch: dict[str, Any], generator: torch.Generator | None = None) -> torch.Tensor:
-        """Training loss on a :class:`WindowDataset` batch (``action_offset = 1 - n_obs``):
+    def batch_loss(
+        self,
+        batch: dict[str, Any],
+        generator: torch.Generator | None = None,
+        task_head: nn.Module | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """Training losses on a :class:`WindowDataset` batch (``action_offset = 1 - n_obs``):
         ``observation.state (B, n_obs, S)``, ``observation.point_cloud (B, n_obs, N, 3)``,
         ``action (B, horizon, A)``, ``action_is_pad (B, horizon)``; in flange space also
-        ``observation.flange (B, n_obs, 9)`` and ``action.flange (B, horizon, 9)``."""
+        ``observation.flange (B, n_obs, 9)`` and ``action.flange (B, horizon, 9)`` (and with
+        ``flange_frame`` "start" ``observation.anchor (B, 3)``); with ``clock_frames`` also
+        ``observation.clock (B, n_obs, 1)``.
+
+        ``{"denoise": ...}``, and with ``task_head`` (cloud feature -> task logits) ``"task"``:
+        its cross-entropy against ``task_index (B,)``."""
         cloud = batch[CLOUD][:, -1].float()
-        centre = cloud.mean(dim=1)
-        states = self.network_state(batch[STATE], centre, batch.get(FLANGE_STATE))
-        actions = self.network_action(batch[ACTION], centre, batch.get(FLANGE_ACTION))
-        return self.diffusion.loss(
-            self.normalizer.normalize_state(states),
-            cloud,
-            self.normalizer.normalize_action(actions),
-            batch.get(f"{ACTION}_is_pad"),
-            generator,
-        )
+        anchor = batch.get(ANCHOR)
+        origin = self.origin(cloud.mean(dim=1), anchor)
+        states = self.network_state(batch[STATE], origin, batch.get(FLANGE_STATE), batch.get(CLOCK))
+        states = self.normalizer.normalize_state(states)
+        actions = self.network_action(batch[ACTION], origin, batch.get(FLANGE_ACTION))
+        cloud_feature = self.diffusion.cloud_feature(cloud, anchor)
+        cond = torch.cat([cloud_feature, self.diffusion.proprio_encoder(states)], dim=-1)
+        out = {
+            "denoise": self.diffusion.loss(
+                states,
+                cloud,
+                self.normalizer.normalize_action(actions),
+                batch.get(f"{ACTION}_is_pad"),
+                generator,
+                cond,
+            )
+        }
+        if task_head is not None:
+            out["task"] = nn.functional.cross_entropy(task_head(cloud_feature), batch[TASK].long())
+        return out
 
     @torch.no_grad()
     def predict_chunk(
@@ -94,19 +133,23 @@ class GraspPolicyModel(nn.Module):
         cloud: torch.Tensor,
         generator: torch.Generator | None = None,
         flange: torch.Tensor | None = None,
+        clock: torch.Tensor | None = None,
+        anchor: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """``states (B, n_obs, S)`` raw, ``cloud (B, N, 3)`` (and in flange space the measured
-        ``flange (B, n_obs, 9)``) -> the ``n_action`` targets from the current frame on, ``(B,
-        n_action, net_action_dim)``: joint targets (rad / m), or in flange space flange poses in
-        the base frame (m) followed by the Handroid targets."""
+        ``flange (B, n_obs, 9)`` and with ``flange_frame`` "start" the ``anchor (B, 3)``, the
+        cloud centre at the episode's first frame; with ``clock_frames`` the ``clock (B, n_obs,
+        1)``) -> the ``n_action`` targets from the current frame on, ``(B, n_action,
+        net_action_dim)``: joint targets (rad / m), or in flange space flange poses in the base
+        frame (m) followed by the Handroid targets."""
         cloud = cloud.float()
-        centre = cloud.mean(dim=1)
-        net_states = self.normalizer.normalize_state(self.network_state(states, centre, flange))
-        actions = self.diffusion.sample(net_states, cloud, generator)
+        origin = self.origin(cloud.mean(dim=1), anchor)
+        net_states = self.normalizer.normalize_state(self.network_state(states, origin, flange, clock))
+        actions = self.diffusion.sample(net_states, cloud, generator, anchor=anchor)
         start = self.cfg.n_obs - 1
         chunk = self.normalizer.unnormalize_action(actions[:, start : start + self.cfg.n_action])
         if self.cfg.action_space == "flange":
-            chunk = torch.cat([chunk[..., :3] + centre[:, None, :], chunk[..., 3:]], dim=-1)
+            chunk = torch.cat([chunk[..., :3] + origin[:, None, :], chunk[..., 3:]], dim=-1)
         return chunk
 
     def save(self, folder: Path, extra: dict[str, Any] | None = None) -> None:
@@ -133,7 +176,7 @@ class GraspPolicyModel(nn.Module):
         return model.eval()
 
 
-def _required(value: torch.Tensor | None, what: str) -> torch.Tensor:
+def _required(value: torch.Tensor | None, what: str, setting: str = "action_space 'flange'") -> torch.Tensor:
     if value is None:
-        raise GraspConfigError(f"action_space 'flange': expected {what}, got none")
+        raise GraspConfigError(f"{setting}: expected {what}, got none")
     return value

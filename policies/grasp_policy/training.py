@@ -3,9 +3,10 @@
 Batches come from :class:`handroid_data.window_loader.WindowDataset` (``action_offset = 1 -
 n_obs``, lerobot's diffusion convention); AdamW with linear warm-up then cosine decay; an EMA
 copy of the weights is what gets saved. The output folder holds ``config.json`` +
-``model.safetensors`` (EMA weights, loadable by :meth:`GraspPolicyModel.load`), ``loss.json``,
-``loss.png``, and ``checkpoints/last/training_state.pt`` (model, EMA, optimiser, schedule,
-step) for ``resume``.
+``model.safetensors`` (EMA weights, loadable by :meth:`GraspPolicyModel.load`), ``loss.json``
+(the denoising loss per step, and with ``task_loss_weight`` the auxiliary task cross-entropy),
+``loss.png``, and ``checkpoints/last/training_state.pt`` (model, EMA, task head, optimiser,
+schedule, step) for ``resume``.
 """
 
 from __future__ import annotations
@@ -28,7 +29,15 @@ from handroid_data.window_loader import WindowDataset, collate_windows
 from policies.grasp_policy.augment import random_turn, turn_about_base
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
-from policies.grasp_policy.model import CLOUD, CONFIG_FILE, FLANGE_ACTION, FLANGE_STATE, GraspPolicyModel
+from policies.grasp_policy.model import (
+    ANCHOR,
+    CLOCK,
+    CLOUD,
+    CONFIG_FILE,
+    FLANGE_ACTION,
+    FLANGE_STATE,
+    GraspPolicyModel,
+)
 from policies.grasp_policy.normalizer import ACTION, STATE, widened_stats
 
 STATE_FILE = "training_state.pt"
@@ -87,6 +96,21 @@ def add_flange_arrays(ds: WindowDataset) -> None:
     ds.add_array(FLANGE_ACTION, flange_targets(arm).astype(np.float32), ACTION)
 
 
+def add_anchor_array(ds: WindowDataset) -> None:
+    """Serve the anchor of ``flange_frame`` "start": for every frame the centre (m, base frame)
+    of its episode's first point cloud."""
+    starts = np.asarray(ds.episode_start)
+    first = np.unique(starts)
+    centres = np.stack([np.asarray(ds.arrays[CLOUD][i], np.float64).mean(axis=0) for i in first])
+    ds.add_array(ANCHOR, centres[np.searchsorted(first, starts)].astype(np.float32), "frame_index")
+
+
+def add_clock_array(ds: WindowDataset) -> None:
+    """Serve the clock input (``clock_frames``): each frame's ``frame_index`` (control steps
+    since its episode's start), windowed like the state."""
+    ds.add_array(CLOCK, np.asarray(ds.arrays["frame_index"], np.float32)[:, None], STATE)
+
+
 @torch.no_grad()
 def window_stats(model: GraspPolicyModel, ds: WindowDataset, frames: np.ndarray) -> dict:
     """Min / max of the network's raw inputs and targets (:meth:`GraspPolicyModel.network_state`,
@@ -101,10 +125,12 @@ def window_stats(model: GraspPolicyModel, ds: WindowDataset, frames: np.ndarray)
         batch = ds.get_batch(frames[i : i + 1024])
         for angle in angles:
             turned = turn_about_base(batch, torch.full((len(batch[STATE]),), angle)) if angle else batch
-            centre = turned[CLOUD][:, -1].float().mean(dim=1)
+            origin = model.origin(turned[CLOUD][:, -1].float().mean(dim=1), turned.get(ANCHOR))
             values = {
-                STATE: model.network_state(turned[STATE], centre, turned.get(FLANGE_STATE)),
-                ACTION: model.network_action(turned[ACTION], centre, turned.get(FLANGE_ACTION)),
+                STATE: model.network_state(
+                    turned[STATE], origin, turned.get(FLANGE_STATE), turned.get(CLOCK)
+                ),
+                ACTION: model.network_action(turned[ACTION], origin, turned.get(FLANGE_ACTION)),
             }
             for key, v in values.items():
                 v = v.reshape(-1, v.shape[-1])
@@ -200,6 +226,10 @@ def train(
         )
     if cfg.action_space == "flange":
         add_flange_arrays(ds)
+    if cfg.uses_anchor:
+        add_anchor_array(ds)
+    if cfg.clock_frames:
+        add_clock_array(ds)
     frames, n_episodes = training_frames(ds, cfg.successful_only)
     model = GraspPolicyModel(cfg)
     if init is not None:
@@ -207,9 +237,13 @@ def train(
     else:
         model.normalizer.set_stats(window_stats(model, ds, frames))
     ema = copy.deepcopy(model).requires_grad_(False)
-    optim = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    # the auxiliary task head (task_loss_weight) trains the cloud encoder only; it is not saved
+    # with the policy, which reads no task
+    task_head = torch.nn.Linear(model.diffusion.cloud_dim, len(ds.tasks)) if cfg.task_loss_weight else None
+    params = [*model.parameters(), *(task_head.parameters() if task_head is not None else ())]
+    optim = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.LambdaLR(optim, lambda s: lr_factor(s, cfg.warmup_steps, cfg.steps))
-    step, losses, seconds_before = 0, [], 0.0
+    step, losses, task_losses, seconds_before = 0, [], [], 0.0
     if resume:
         if not state_path.is_file():
             raise TrainingError(f"--resume: expected {state_path}, not found")
@@ -220,9 +254,12 @@ def train(
             )
         model.load_state_dict(state["model"])
         ema.load_state_dict(state["ema"])
+        if task_head is not None:
+            task_head.load_state_dict(state["task_head"])
         optim.load_state_dict(state["optim"])
         sched.load_state_dict(state["sched"])
         step, losses = int(state["step"]), list(state["losses"])
+        task_losses = list(state.get("task_losses", []))
         seconds_before = float(state.get("seconds", 0.0))
     generator = torch.Generator().manual_seed(cfg.seed + step)
     sampler = SubsetRandomSampler(frames.tolist(), generator=generator)
@@ -240,10 +277,12 @@ def train(
             "config": cfg.to_dict(),
             "model": model.state_dict(),
             "ema": ema.state_dict(),
+            "task_head": None if task_head is None else task_head.state_dict(),
             "optim": optim.state_dict(),
             "sched": sched.state_dict(),
             "step": step,
             "losses": losses,
+            "task_losses": task_losses,
             "seconds": seconds_before + time.perf_counter() - start,
         }
         with atomic_output(state_path, "wb") as f:
@@ -260,7 +299,8 @@ def train(
             },
         )
         with atomic_output(out / "loss.json", "w") as f:
-            json.dump({"loss": [round(v, 6) for v in losses]}, f)
+            curves = {"loss": losses, **({"task_loss": task_losses} if task_head is not None else {})}
+            json.dump({k: [round(v, 6) for v in curve] for k, curve in curves.items()}, f)
         plot_loss(losses, out / "loss.png", f"grasp diffusion policy: {step} steps, {n_episodes} episodes")
 
     from tqdm import tqdm
@@ -270,18 +310,25 @@ def train(
     model.train()
     while step < cfg.steps:
         for batch in loader:
-            loss = model.batch_loss(random_turn(batch, cfg.turn_augment, generator), generator)
+            terms = model.batch_loss(random_turn(batch, cfg.turn_augment, generator), generator, task_head)
+            loss = terms["denoise"]
+            total = loss + cfg.task_loss_weight * terms["task"] if task_head is not None else loss
             optim.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            total.backward()
+            torch.nn.utils.clip_grad_norm_(params, 1.0)
             optim.step()
             sched.step()
             step += 1
             ema_update(ema, model, min(cfg.ema_decay, (1 + step) / (10 + step)))
             losses.append(float(loss.detach()))
+            if task_head is not None:
+                task_losses.append(float(terms["task"].detach()))
             bar.update(1)
             if step % 20 == 0:
-                bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}", lr=f"{sched.get_last_lr()[0]:.1e}")
+                shown = {"loss": f"{np.mean(losses[-20:]):.4f}", "lr": f"{sched.get_last_lr()[0]:.1e}"}
+                if task_head is not None:
+                    shown["task"] = f"{np.mean(task_losses[-20:]):.3f}"
+                bar.set_postfix(shown)
             if step % cfg.checkpoint_every == 0 and step < cfg.steps:
                 save_state()
             timed_out = max_seconds is not None and time.perf_counter() - start > max_seconds
