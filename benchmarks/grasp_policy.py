@@ -46,13 +46,18 @@ STATE_DIM, N_POINTS, DDIM_STEPS = 34, 512, 10
 
 
 def ours(name: str, traced: bool, action_space: str = "flange", ddim_steps: int = DDIM_STEPS):
-    cfg = make_config(name, num_inference_steps=ddim_steps, action_space=action_space)
+    """One chunk of the preset ``name``; in flange space with the shipped checkpoint's inputs
+    (radial frame, clock)."""
+    flange_options = {"radial_frame": True, "clock_frames": 300} if action_space == "flange" else {}
+    cfg = make_config(name, num_inference_steps=ddim_steps, action_space=action_space, **flange_options)
     model = GraspPolicyModel(cfg).eval()
     model = trace_for_deployment(model) if traced else model
     states = torch.zeros(1, model.cfg.n_obs, STATE_DIM)
     cloud = torch.rand(1, N_POINTS, 3) * 0.1 + torch.tensor([0.45, -0.05, 0.0])
     flange = torch.tensor([[0.45, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]]).expand(1, cfg.n_obs, 9)
-    return lambda: model.predict_chunk(states, cloud, None, flange)
+    clock = torch.tensor([[[40.0], [41.0]]])
+    anchor = cloud.mean(dim=1)
+    return lambda: model.predict_chunk(states, cloud, None, flange, clock, anchor)
 
 
 def flange_ik():

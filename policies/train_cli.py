@@ -53,6 +53,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="weight of the auxiliary loss that names the task from the cloud feature "
         "(0: none; default: the preset's)",
     )
+    p.add_argument(
+        "--radial-frame",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="express each window turned about the arm base by the object's bearing (default: the preset's)",
+    )
     p.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the preset's)")
     p.add_argument("--lr", type=float, default=None, help="peak learning rate (default: the preset's)")
     p.add_argument("--batch-size", type=int, default=None)
@@ -86,6 +92,7 @@ def _train(args: argparse.Namespace) -> int:
         ("--turn-augment", "turn_augment"),
         ("--clock-frames", "clock_frames"),
         ("--task-loss-weight", "task_loss_weight"),
+        ("--radial-frame", "radial_frame"),
     ):
         value = getattr(args, key)
         if value is not None:

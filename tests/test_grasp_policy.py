@@ -524,3 +524,42 @@ def test_task_head_learns_to_name_the_object_from_the_cloud(tmp_path):
     assert np.mean(curves["task_loss"][:5]) > 0.4 and np.mean(curves["task_loss"][-10:]) < 0.05
     loaded = GraspPolicyModel.load(tmp_path / "run")
     assert not [k for k in loaded.state_dict() if "task" in k]
+
+
+def test_radial_frame_makes_the_policy_turn_with_the_scene(tmp_path):
+    """With ``radial_frame`` a window and the same window turned about the base z axis reach the
+    network as the same numbers, so the predicted flange chunk turns with the scene exactly."""
+    from handroid_data.window_loader import WindowDataset, collate_windows
+    from policies.grasp_policy.augment import turn_about_base, turn_flange
+    from policies.grasp_policy.training import add_anchor_array, add_flange_arrays, window_stats
+
+    cfg = make_config("tiny", radial_frame=True)
+    ds = WindowDataset(
+        make_dataset(tmp_path, n_episodes=2, seconds=1.0), cfg.n_obs, cfg.horizon, 1 - cfg.n_obs
+    )
+    add_flange_arrays(ds)
+    add_anchor_array(ds)
+    model = GraspPolicyModel(cfg).eval()
+    model.normalizer.set_stats(window_stats(model, ds, np.arange(len(ds))))
+    batch = collate_windows([ds[4], ds[len(ds) - 3]])
+    turned = turn_about_base(batch, torch.tensor([0.4, -0.25]))
+    a, b = model.radial(batch), model.radial(turned)
+    for key in ("observation.point_cloud", "observation.flange", "action.flange", "observation.anchor"):
+        torch.testing.assert_close(a[key], b[key], atol=2e-5, rtol=0)
+    assert float(a["observation.anchor"][:, 1].abs().max()) < 1e-6  # the object on the frame's x axis
+
+    obs = [batch["observation.state"], batch["observation.point_cloud"][:, -1]]
+    obs_turned = [turned["observation.state"], turned["observation.point_cloud"][:, -1]]
+    chunks = [
+        model.predict_chunk(
+            s, c, torch.Generator().manual_seed(5), w["observation.flange"], anchor=w["observation.anchor"]
+        )
+        for (s, c), w in ((obs, batch), (obs_turned, turned))
+    ]
+    expected = turn_flange(chunks[0][..., :9], torch.tensor([0.4, -0.25]))
+    torch.testing.assert_close(chunks[1][..., :9], expected, atol=2e-4, rtol=0)
+    torch.testing.assert_close(chunks[1][..., 9:], chunks[0][..., 9:], atol=2e-4, rtol=0)
+    with pytest.raises(
+        GraspConfigError, match=r"radial_frame: expected action_space 'flange' with flange_frame"
+    ):
+        make_config("tiny", radial_frame=True, flange_frame="current")

@@ -43,15 +43,17 @@ def turn_flange(pose: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
 
 def turn_about_base(batch: dict[str, Any], angle: torch.Tensor) -> dict[str, Any]:
     """A copy of a training ``batch`` (:class:`~handroid_data.window_loader.WindowDataset`
-    layout) with every window turned by its ``angle (B,)`` rad about the base z axis."""
+    layout; keys it lacks are left out) with every window turned by its ``angle (B,)`` rad about
+    the base z axis."""
     out = dict(batch)
     angle = angle.to(torch.float32)
     c, s = torch.cos(angle)[:, None, None], torch.sin(angle)[:, None, None]
     out[CLOUD] = _turn_xyz(batch[CLOUD].float(), c, s)
     for key in (STATE, ACTION):
-        values = batch[key].float().clone()
-        values[..., JOINT1] += angle[:, None]
-        out[key] = values
+        if key in batch:
+            values = batch[key].float().clone()
+            values[..., JOINT1] += angle[:, None]
+            out[key] = values
     for key in (FLANGE_STATE, FLANGE_ACTION):
         if key in batch:
             out[key] = turn_flange(batch[key].float(), angle)

@@ -72,8 +72,16 @@ class GraspPolicyConfig:
     # the episode's first frame (where the object stood), and the object's displacement from
     # there is one more conditioning feature; "current": the current frame's centre, which moves
     # with a held object, so that an error in the relative target drags the object and the target
-    # with it (on the 100 demonstrations it pulled lifted objects back toward the base)
+    # with it (on the 100 demonstrations it pulled lifted objects back toward the base: 73 %
+    # against 84 % with "start", ensembling replanning every 4 steps, 100 held-out poses)
     flange_frame: str = "start"
+    # flange space, flange_frame "start": express each window in the frame turned about the base
+    # z axis (fr3_joint1's) by the anchor's bearing atan2(y, x), so that the object lies on that
+    # frame's x axis (:func:`policies.grasp_policy.augment.turn_about_base`: cloud, joint 1,
+    # flange poses); the task's symmetry about joint 1 is then built in, and the object's yaw
+    # relative to its bearing (which decides the glove box's thumb side) is the yaw the encoder sees
+    # (glove box 8/10 against 5/10, all objects 83 % against 84 %, replanning every 4 steps)
+    radial_frame: bool = False
     # training
     batch_size: int = 64
     lr: float = 1e-3
@@ -91,7 +99,8 @@ class GraspPolicyConfig:
     # frames: with N > 0 the episode's clock (control steps since the start, the dataset's
     # frame_index, capped at N) is one more proprioceptive input per frame, so that the policy
     # knows how far along the grasp it is where the state alone does not say (the arm at rest
-    # while the hand closes, the hand pre-shaped on the way down); 0: no clock (the paper's inputs)
+    # while the hand closes, the hand pre-shaped on the way down); 0: no clock (the paper's inputs).
+    # With the task loss below: 73 % against 71 % (replanning every 4 steps), within the noise
     clock_frames: int = 0
     # weight of an auxiliary loss in training: a linear head on the cloud feature (and centre)
     # names the episode's task (which object), cross-entropy; deployment reads no task. 0: none
@@ -134,6 +143,11 @@ class GraspPolicyConfig:
             raise GraspConfigError(
                 f"GraspPolicyConfig.flange_frame: expected one of {list(FLANGE_FRAMES)}, "
                 f"got {self.flange_frame!r}"
+            )
+        if self.radial_frame and not self.uses_anchor:
+            raise GraspConfigError(
+                "GraspPolicyConfig.radial_frame: expected action_space 'flange' with flange_frame 'start', "
+                f"got {self.action_space!r} with {self.flange_frame!r}"
             )
         if not 0.0 <= self.turn_augment <= math.pi:
             raise GraspConfigError(
@@ -182,7 +196,7 @@ class GraspPolicyConfig:
         # checkpoints saved before a field existed: its old behaviour ("relative_actions" was removed)
         saved = {k: v for k, v in data.items() if k != "relative_actions"}
         old = {"action_space": "joint", "turn_augment": 0.0, "clock_frames": 0, "task_loss_weight": 0.0}
-        data = {**old, "flange_frame": "current", **saved}
+        data = {**old, "flange_frame": "current", "radial_frame": False, **saved}
         names = {f.name: f for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - set(names))
         if unknown:

@@ -43,6 +43,22 @@ class GraspPolicyModel(nn.Module):
         self.normalizer = MinMaxNormalizer(cfg.net_state_dim, cfg.net_action_dim)
         self.diffusion = GraspDiffusion(cfg)
 
+    def bearing(self, anchor: torch.Tensor | None) -> torch.Tensor | None:
+        """With ``radial_frame``: the anchor's bearing ``(B,)`` rad about the base z axis
+        (``atan2(y, x)``), the angle windows are turned back by; otherwise ``None``."""
+        if not self.cfg.radial_frame:
+            return None
+        anchor = _required(anchor, "the anchor (B, 3)", "radial_frame").float()
+        return torch.atan2(anchor[:, 1], anchor[:, 0])
+
+    def radial(self, batch: dict[str, Any]) -> dict[str, Any]:
+        """``batch`` in the radial frame (``radial_frame``; the batch itself without it): every
+        window turned about the base z axis by minus its anchor's bearing."""
+        from policies.grasp_policy.augment import turn_about_base  # augment reads this module's keys
+
+        angle = self.bearing(batch.get(ANCHOR))
+        return batch if angle is None else turn_about_base(batch, -angle)
+
     def origin(self, centre: torch.Tensor, anchor: torch.Tensor | None) -> torch.Tensor:
         """The point ``(B, 3)`` (m, base frame) flange positions are taken relative to
         (``flange_frame``): the ``anchor`` (the cloud centre at the episode's first frame) or the
@@ -104,6 +120,7 @@ class GraspPolicyModel(nn.Module):
 
         ``{"denoise": ...}``, and with ``task_head`` (cloud feature -> task logits) ``"task"``:
         its cross-entropy against ``task_index (B,)``."""
+        batch = self.radial(batch)
         cloud = batch[CLOUD][:, -1].float()
         anchor = batch.get(ANCHOR)
         origin = self.origin(cloud.mean(dim=1), anchor)
@@ -143,13 +160,24 @@ class GraspPolicyModel(nn.Module):
         net_action_dim)``: joint targets (rad / m), or in flange space flange poses in the base
         frame (m) followed by the Handroid targets."""
         cloud = cloud.float()
+        bearing = self.bearing(anchor)
+        if bearing is not None:
+            from policies.grasp_policy.augment import turn_about_base, turn_flange
+
+            window = {STATE: states, CLOUD: cloud[:, None], FLANGE_STATE: flange, ANCHOR: anchor}
+            window = turn_about_base(window, -bearing)
+            states, cloud, flange, anchor = (window[k] for k in (STATE, CLOUD, FLANGE_STATE, ANCHOR))
+            cloud = cloud[:, 0]
         origin = self.origin(cloud.mean(dim=1), anchor)
         net_states = self.normalizer.normalize_state(self.network_state(states, origin, flange, clock))
         actions = self.diffusion.sample(net_states, cloud, generator, anchor=anchor)
         start = self.cfg.n_obs - 1
         chunk = self.normalizer.unnormalize_action(actions[:, start : start + self.cfg.n_action])
         if self.cfg.action_space == "flange":
-            chunk = torch.cat([chunk[..., :3] + origin[:, None, :], chunk[..., 3:]], dim=-1)
+            pose = torch.cat([chunk[..., :3] + origin[:, None, :], chunk[..., 3:9]], dim=-1)
+            if bearing is not None:
+                pose = turn_flange(pose, bearing)  # back to the base frame
+            chunk = torch.cat([pose, chunk[..., 9:]], dim=-1)
         return chunk
 
     def save(self, folder: Path, extra: dict[str, Any] | None = None) -> None:

@@ -116,7 +116,7 @@ def window_stats(model: GraspPolicyModel, ds: WindowDataset, frames: np.ndarray)
     """Min / max of the network's raw inputs and targets (:meth:`GraspPolicyModel.network_state`,
     :meth:`~GraspPolicyModel.network_action`) over the windows of the training ``frames``, every
     window offset included, also turned by the extreme and half augmentation angles
-    (``turn_augment``), widened to ``min_range``."""
+    (``turn_augment``), in the radial frame with ``radial_frame``, widened to ``min_range``."""
     lo: dict[str, torch.Tensor] = {}
     hi: dict[str, torch.Tensor] = {}
     a = model.cfg.turn_augment
@@ -125,6 +125,7 @@ def window_stats(model: GraspPolicyModel, ds: WindowDataset, frames: np.ndarray)
         batch = ds.get_batch(frames[i : i + 1024])
         for angle in angles:
             turned = turn_about_base(batch, torch.full((len(batch[STATE]),), angle)) if angle else batch
+            turned = model.radial(turned)
             origin = model.origin(turned[CLOUD][:, -1].float().mean(dim=1), turned.get(ANCHOR))
             values = {
                 STATE: model.network_state(
