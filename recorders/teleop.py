@@ -15,6 +15,8 @@ Either way sources and logs use seconds since the start.
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -105,8 +107,20 @@ class TeleopLoop:
         self._event(0.0, "start", task=task)
         n_ticks = None if seconds is None else int(round(seconds / self.period))
         now = 0.0
+        # Ctrl-C sets a flag that the loop reads between ticks: a KeyboardInterrupt raised in the
+        # middle of a tick could land inside the writer queue's lock and leave it held, and the
+        # writer's close would then wait forever (a CI run once timed out waiting for an
+        # interrupted recording to end; the cause was not confirmed). Off the main thread, where
+        # no handler can be installed, the KeyboardInterrupt path remains.
+        stop = threading.Event()
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
         try:
             while n_ticks is None or st.ticks < n_ticks:
+                if stop.is_set():
+                    st.interrupted = True
+                    break
                 now = self._wait(st.ticks, wall0) if self.realtime else st.ticks * self.period
                 tick0 = time.perf_counter()
                 frame = self.source.poll(now)
@@ -143,6 +157,9 @@ class TeleopLoop:
                     break
         except KeyboardInterrupt:
             st.interrupted = True
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         st.wall_s = time.perf_counter() - wall0
         self._event(max(now, 0.0) + self.period, "end", interrupted=st.interrupted, **self._end_fields())
         return st
