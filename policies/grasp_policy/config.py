@@ -195,8 +195,15 @@ class GraspPolicyConfig:
     def from_dict(cls, data: dict[str, Any]) -> GraspPolicyConfig:
         # checkpoints saved before a field existed: its old behaviour ("relative_actions" was removed)
         saved = {k: v for k, v in data.items() if k != "relative_actions"}
-        old = {"action_space": "joint", "turn_augment": 0.0, "clock_frames": 0, "task_loss_weight": 0.0}
-        data = {**old, "flange_frame": "current", "radial_frame": False, **saved}
+        old = {
+            "action_space": "joint",
+            "turn_augment": 0.0,
+            "clock_frames": 0,
+            "task_loss_weight": 0.0,
+            "flange_frame": "current",
+            "radial_frame": False,
+        }
+        data = {**old, **saved}
         names = {f.name: f for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - set(names))
         if unknown:

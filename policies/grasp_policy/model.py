@@ -127,8 +127,7 @@ class GraspPolicyModel(nn.Module):
         states = self.network_state(batch[STATE], origin, batch.get(FLANGE_STATE), batch.get(CLOCK))
         states = self.normalizer.normalize_state(states)
         actions = self.network_action(batch[ACTION], origin, batch.get(FLANGE_ACTION))
-        cloud_feature = self.diffusion.cloud_feature(cloud, anchor)
-        cond = torch.cat([cloud_feature, self.diffusion.proprio_encoder(states)], dim=-1)
+        cond = self.diffusion.condition(states, cloud, anchor)
         out = {
             "denoise": self.diffusion.loss(
                 states,
@@ -140,6 +139,7 @@ class GraspPolicyModel(nn.Module):
             )
         }
         if task_head is not None:
+            cloud_feature = cond[:, : self.diffusion.cloud_dim]  # condition(): cloud feature first
             out["task"] = nn.functional.cross_entropy(task_head(cloud_feature), batch[TASK].long())
         return out
 
