@@ -40,6 +40,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(default: the preset's)",
     )
     p.add_argument(
+        "--cloud-jitter",
+        type=float,
+        default=None,
+        help="m: resample each training window's cloud (a bootstrap of its points) and jitter it by "
+        "this (0: the recorded cloud; default: the preset's)",
+    )
+    p.add_argument(
         "--clock-frames",
         type=int,
         default=None,
@@ -90,6 +97,7 @@ def _train(args: argparse.Namespace) -> int:
         ("--action-space", "action_space"),
         ("--n-obs", "n_obs"),
         ("--turn-augment", "turn_augment"),
+        ("--cloud-jitter", "cloud_jitter"),
         ("--clock-frames", "clock_frames"),
         ("--task-loss-weight", "task_loss_weight"),
         ("--radial-frame", "radial_frame"),

@@ -470,6 +470,32 @@ def test_turn_about_base_is_the_arm_turned_by_joint_one(tmp_path):
         make_config("tiny", turn_augment=-0.1)
 
 
+def test_resampled_cloud_is_a_jittered_bootstrap_shared_by_the_window_frames():
+    """Each output point is an input point (the same index in every frame of the window) moved
+    by at most three times the jitter; windows draw their own indices; other keys are kept."""
+    from policies.grasp_policy.augment import resample_cloud
+
+    gen = torch.Generator().manual_seed(0)
+    first = torch.rand(1, 1, 512, 3, generator=gen).expand(3, -1, -1, -1)  # three equal windows
+    cloud = torch.cat([first, first + torch.tensor([0.01, -0.02, 0.03])], dim=1)  # frame 1: frame 0 moved
+    batch = {"observation.point_cloud": cloud, "observation.state": torch.zeros(3, 2, 34)}
+    out = resample_cloud(batch, 0.0, gen)["observation.point_cloud"]
+    torch.testing.assert_close(out[:, 1] - out[:, 0], torch.tensor([0.01, -0.02, 0.03]).expand(3, 512, 3))
+    for b in range(3):
+        distance = torch.cdist(out[b, 0], cloud[b, 0], compute_mode="donot_use_mm_for_euclid_dist")
+        assert float(distance.min(dim=1).values.max()) == 0.0
+        assert 0.5 < len(torch.unique(out[b, 0], dim=0)) / 512 < 0.75  # a bootstrap: about 63 % distinct
+    assert not torch.equal(out[0], out[1])
+    jittered = resample_cloud(batch, 0.002, gen)
+    assert jittered["observation.state"] is batch["observation.state"]
+    moved = torch.cdist(
+        jittered["observation.point_cloud"][0, 0], cloud[0, 0], compute_mode="donot_use_mm_for_euclid_dist"
+    ).min(dim=1).values
+    assert 0.0 < float(moved.max()) <= 0.002 * 3 * 3**0.5 + 1e-6
+    with pytest.raises(GraspConfigError, match=r"cloud_jitter: expected a distance in \[0, 0.01\] m"):
+        make_config("tiny", cloud_jitter=0.05)
+
+
 def test_clock_input_is_the_frame_index_in_training_and_the_step_count_at_deployment(tmp_path):
     from handroid_data.window_loader import WindowDataset
     from policies.grasp_policy.controller import GraspController

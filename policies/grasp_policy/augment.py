@@ -1,4 +1,5 @@
-"""Training augmentation: the whole grasp scene turned about the arm base's vertical axis.
+"""Training augmentation: the whole grasp scene turned about the arm base's vertical axis, and
+the object cloud resampled.
 
 Turning the object, the arm and the hand together about the axis of ``fr3_joint1`` (the base
 frame's z axis through its origin) maps a demonstration onto another valid one: gravity and the
@@ -12,6 +13,12 @@ What is turned, by the same angle per window: the point clouds (base frame, m), 
 arm in the states and actions (rad), and the flange poses of the flange action space (position
 and both rotation columns, :mod:`policies.grasp_policy.flange_space`) and its anchor point. The
 Handroid joints are unchanged.
+
+Resampling (:func:`resample_cloud`): an episode's cloud is one fixed draw of 512 surface points,
+so with 10 demonstrations per object the encoder sees 10 point sets of each; at deployment the
+draw is another. Each window's cloud is replaced by a bootstrap of its points (the same indices
+in all its frames: a random subset of about 63 %, the rest repeats, which max pooling ignores)
+plus Gaussian jitter, so that what tells the objects apart must survive a different sample.
 """
 
 from __future__ import annotations
@@ -70,3 +77,14 @@ def random_turn(batch: dict[str, Any], max_angle: float, generator: torch.Genera
     n = batch[STATE].shape[0]
     angle = (2.0 * torch.rand(n, generator=generator) - 1.0) * max_angle
     return turn_about_base(batch, angle)
+
+
+def resample_cloud(batch: dict[str, Any], jitter: float, generator: torch.Generator | None) -> dict[str, Any]:
+    """A copy of ``batch`` whose clouds ``(B, T, N, 3)`` (m) are bootstrapped per window (``N``
+    indices drawn with replacement, shared by the window's ``T`` frames) and jittered by Gaussian
+    noise of ``jitter`` m per coordinate, clipped at three times that."""
+    cloud = batch[CLOUD].float()
+    b, _, n, _ = cloud.shape
+    index = torch.randint(n, (b, 1, n, 1), generator=generator).expand(-1, cloud.shape[1], -1, 3)
+    noise = torch.randn(cloud.shape, generator=generator).clamp_(-3.0, 3.0) * jitter
+    return {**batch, CLOUD: torch.gather(cloud, 2, index) + noise}

@@ -96,6 +96,9 @@ class GraspPolicyConfig:
     # from [-turn_augment, turn_augment] (:mod:`policies.grasp_policy.augment`); 0 turns nothing.
     # 0.3 scored 62 % against 64 % without (temporal ensembling, 100 held-out poses).
     turn_augment: float = 0.0
+    # m: with > 0 each training window's cloud is a bootstrap of its points jittered by this
+    # (:func:`policies.grasp_policy.augment.resample_cloud`); 0: the recorded cloud as it is
+    cloud_jitter: float = 0.0
     # frames: with N > 0 the episode's clock (control steps since the start, the dataset's
     # frame_index, capped at N) is one more proprioceptive input per frame, so that the policy
     # knows how far along the grasp it is where the state alone does not say (the arm at rest
@@ -153,6 +156,10 @@ class GraspPolicyConfig:
             raise GraspConfigError(
                 f"GraspPolicyConfig.turn_augment: expected an angle in [0, pi] rad, got {self.turn_augment!r}"
             )
+        if not 0.0 <= self.cloud_jitter <= 0.01:
+            raise GraspConfigError(
+                f"GraspPolicyConfig.cloud_jitter: expected a distance in [0, 0.01] m, got {self.cloud_jitter!r}"
+            )
         if self.n_action > self.horizon - self.n_obs + 1:
             raise GraspConfigError(
                 f"GraspPolicyConfig.n_action: expected <= horizon - n_obs + 1 = "
@@ -202,6 +209,7 @@ class GraspPolicyConfig:
             "task_loss_weight": 0.0,
             "flange_frame": "current",
             "radial_frame": False,
+            "cloud_jitter": 0.0,
         }
         data = {**old, **saved}
         names = {f.name: f for f in dataclasses.fields(cls)}

@@ -26,7 +26,7 @@ from torch.utils.data import DataLoader, SubsetRandomSampler
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.window_loader import WindowDataset, collate_windows
-from policies.grasp_policy.augment import random_turn, turn_about_base
+from policies.grasp_policy.augment import random_turn, resample_cloud, turn_about_base
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
 from policies.grasp_policy.model import (
@@ -311,7 +311,10 @@ def train(
     model.train()
     while step < cfg.steps:
         for batch in loader:
-            terms = model.batch_loss(random_turn(batch, cfg.turn_augment, generator), generator, task_head)
+            batch = random_turn(batch, cfg.turn_augment, generator)
+            if cfg.cloud_jitter > 0.0:
+                batch = resample_cloud(batch, cfg.cloud_jitter, generator)
+            terms = model.batch_loss(batch, generator, task_head)
             loss = terms["denoise"]
             total = loss + cfg.task_loss_weight * terms["task"] if task_head is not None else loss
             optim.zero_grad(set_to_none=True)
