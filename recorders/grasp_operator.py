@@ -90,9 +90,14 @@ STRATEGIES: dict[str, GraspStrategy] = {
         arm_flex=(0.0, 0.0),
         thumb_flex=(1.6, 1.0, 0.3),
     ),
+    # Sheep: the palm 12 mm below the head's top (clearance < 0, it sits over the lower body),
+    # in the middle of the heights that hold it: held 6 of 6 from 26 mm below to 4 mm below,
+    # 1 of 6 at 3 mm above, none at 6 mm above (eval poses, scripted); at 0 the policy's few
+    # millimetres of error lifted it 6-9 cm and let it slip
     "sheep": GraspStrategy(
         approach="top",
         squeeze=np.pi / 2,
+        clearance=-0.012,
         lateral=0.025,
         lift=0.25,
         leg_flex=(2.0, 1.2),
