@@ -117,6 +117,7 @@ def test_lerobot_train_runs_a_few_steps(tmp_path):
     args = [
         "--policy.type=handroid_grasp_diffusion",
         "--policy.preset=tiny",
+        "--policy.cloud_jitter=0.0015",
         "--policy.device=cpu",
         "--policy.push_to_hub=false",
         "--dataset.repo_id=local/test_grasp",
@@ -135,3 +136,4 @@ def test_lerobot_train_runs_a_few_steps(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     saved = list((tmp_path / "out").rglob("model.safetensors"))
     assert saved, proc.stderr[-2000:]
+    assert json.loads(saved[0].with_name("config.json").read_text())["cloud_jitter"] == 0.0015

@@ -34,6 +34,8 @@ class HandroidGraspDiffusionConfig(PreTrainedConfig):
     encoder: str | None = None  # overrides the preset's cloud encoder when set
     down_dims: tuple[int, ...] | None = None  # overrides the preset's U-Net widths when set
     num_inference_steps: int = 10  # DDIM steps
+    # m: training clouds resampled (a bootstrap of their points) and jittered by this; 0: as recorded
+    cloud_jitter: float = 0.0
     min_range: float = 1e-3  # rad / m: narrower min-max ranges are widened before normalising
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -57,6 +59,7 @@ class HandroidGraspDiffusionConfig(PreTrainedConfig):
             "n_action": self.n_action_steps,
             "num_inference_steps": self.num_inference_steps,
             "min_range": self.min_range,
+            "cloud_jitter": self.cloud_jitter,
             "state_dim": state_dim,
             "action_dim": action_dim,
             "action_space": "joint",  # lerobot's processors normalise the dataset's joint-space action

@@ -16,6 +16,7 @@ from lerobot.policies.utils import populate_queues
 from torch import Tensor
 
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: F401  (lerobot, imported quietly)
+from policies.grasp_policy.augment import resample_cloud
 from policies.grasp_policy.configuration_handroid_grasp import (
     ACTION_KEY,
     CLOUD_KEY,
@@ -57,8 +58,11 @@ class HandroidGraspDiffusionPolicy(PreTrainedPolicy):
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict | None]:
         """Training loss: ``observation.state (B, n_obs, S)``, ``observation.point_cloud (B, n_obs,
         N, 3)``, ``action (B, horizon, A)``, ``action_is_pad (B, horizon)``; normalised."""
+        cloud = batch[CLOUD_KEY]
+        if self.training and self.config.cloud_jitter > 0.0:
+            cloud = resample_cloud({CLOUD_KEY: cloud}, self.config.cloud_jitter, None)[CLOUD_KEY]
         loss = self.diffusion.loss(
-            batch[STATE_KEY], batch[CLOUD_KEY][:, -1], batch[ACTION_KEY], batch.get(f"{ACTION_KEY}_is_pad")
+            batch[STATE_KEY], cloud[:, -1], batch[ACTION_KEY], batch.get(f"{ACTION_KEY}_is_pad")
         )
         return loss, {"loss": float(loss.detach())}
 
