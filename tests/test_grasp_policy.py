@@ -472,8 +472,13 @@ def test_turn_about_base_is_the_arm_turned_by_joint_one(tmp_path):
 
 def test_resampled_cloud_is_a_jittered_bootstrap_shared_by_the_window_frames():
     """Each output point is an input point (the same index in every frame of the window) moved
-    by at most three times the jitter; windows draw their own indices; other keys are kept."""
+    by at most three times the jitter per coordinate; windows draw their own indices; other keys
+    are kept."""
     from policies.grasp_policy.augment import resample_cloud
+
+    def nearest(points: torch.Tensor, cloud: torch.Tensor) -> torch.Tensor:
+        """Distance (m) from each of ``points`` to the nearest point of ``cloud``, exactly."""
+        return torch.cdist(points, cloud, compute_mode="donot_use_mm_for_euclid_dist").min(dim=1).values
 
     gen = torch.Generator().manual_seed(0)
     first = torch.rand(1, 1, 512, 3, generator=gen).expand(3, -1, -1, -1)  # three equal windows
@@ -482,15 +487,12 @@ def test_resampled_cloud_is_a_jittered_bootstrap_shared_by_the_window_frames():
     out = resample_cloud(batch, 0.0, gen)["observation.point_cloud"]
     torch.testing.assert_close(out[:, 1] - out[:, 0], torch.tensor([0.01, -0.02, 0.03]).expand(3, 512, 3))
     for b in range(3):
-        distance = torch.cdist(out[b, 0], cloud[b, 0], compute_mode="donot_use_mm_for_euclid_dist")
-        assert float(distance.min(dim=1).values.max()) == 0.0
+        assert float(nearest(out[b, 0], cloud[b, 0]).max()) == 0.0
         assert 0.5 < len(torch.unique(out[b, 0], dim=0)) / 512 < 0.75  # a bootstrap: about 63 % distinct
     assert not torch.equal(out[0], out[1])
     jittered = resample_cloud(batch, 0.002, gen)
     assert jittered["observation.state"] is batch["observation.state"]
-    moved = torch.cdist(
-        jittered["observation.point_cloud"][0, 0], cloud[0, 0], compute_mode="donot_use_mm_for_euclid_dist"
-    ).min(dim=1).values
+    moved = nearest(jittered["observation.point_cloud"][0, 0], cloud[0, 0])
     assert 0.0 < float(moved.max()) <= 0.002 * 3 * 3**0.5 + 1e-6
     with pytest.raises(GraspConfigError, match=r"cloud_jitter: expected a distance in \[0, 0.01\] m"):
         make_config("tiny", cloud_jitter=0.05)

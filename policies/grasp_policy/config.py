@@ -97,7 +97,9 @@ class GraspPolicyConfig:
     # 0.3 scored 62 % against 64 % without (temporal ensembling, 100 held-out poses).
     turn_augment: float = 0.0
     # m: with > 0 each training window's cloud is a bootstrap of its points jittered by this
-    # (:func:`policies.grasp_policy.augment.resample_cloud`); 0: the recorded cloud as it is
+    # (:func:`policies.grasp_policy.augment.resample_cloud`); 0: the recorded cloud as it is.
+    # 0.0015 with the radial frame, the clock and the task head: 98 % against 88 % (ensembling at
+    # every step, 100 held-out poses; cocoa box 10/10 against 5/10, sheep 9/10 against 3/10)
     cloud_jitter: float = 0.0
     # frames: with N > 0 the episode's clock (control steps since the start, the dataset's
     # frame_index, capped at N) is one more proprioceptive input per frame, so that the policy
@@ -158,7 +160,8 @@ class GraspPolicyConfig:
             )
         if not 0.0 <= self.cloud_jitter <= 0.01:
             raise GraspConfigError(
-                f"GraspPolicyConfig.cloud_jitter: expected a distance in [0, 0.01] m, got {self.cloud_jitter!r}"
+                "GraspPolicyConfig.cloud_jitter: expected a distance in [0, 0.01] m, "
+                f"got {self.cloud_jitter!r}"
             )
         if self.n_action > self.horizon - self.n_obs + 1:
             raise GraspConfigError(

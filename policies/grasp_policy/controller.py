@@ -121,20 +121,24 @@ class GraspController:
 
 
 def trace_for_deployment(model: GraspPolicyModel) -> GraspPolicyModel:
-    """Replace the U-Net by a TorchScript trace frozen for batch 1 (about twice as fast on one
-    CPU thread; same arithmetic up to float rounding)."""
+    """Replace the U-Net and the cloud encoder by TorchScript traces frozen for batch 1 (the
+    U-Net about twice as fast on one CPU thread, the encoder a quarter; same arithmetic up to
+    float rounding)."""
     cfg = model.cfg
-    unet = model.diffusion.unet
-    cond_dim = unet.down[0][0].film[1].in_features - cfg.step_embed_dim
-    args = (
+    diffusion = model.diffusion
+    cond_dim = diffusion.unet.down[0][0].film[1].in_features - cfg.step_embed_dim
+    unet_args = (
         torch.zeros(1, cfg.horizon, cfg.net_action_dim),
         torch.zeros(1, dtype=torch.long),
         torch.zeros(1, cond_dim),
     )
+    cloud_args = (torch.rand(1, cfg.n_points, 3),)
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # TorchScript's deprecation and tracer notes; shapes are fixed
-        traced = torch.jit.freeze(torch.jit.trace(unet.eval(), args))
-    model.diffusion.unet = traced
+        diffusion.unet = torch.jit.freeze(torch.jit.trace(diffusion.unet.eval(), unet_args))
+        diffusion.cloud_encoder = torch.jit.freeze(
+            torch.jit.trace(diffusion.cloud_encoder.eval(), cloud_args)
+        )
     return model
 
 
