@@ -19,7 +19,10 @@ class SimRobot(Robot):
     runs the physics steps (one ``mj_step`` call) that bring simulated time to the next tick, so
     over many ticks simulated time follows the rate exactly even when the period is not a
     multiple of the physics step. The servos (MuJoCo ``dcmotor`` actuators) apply the PD law
-    with its speed-dependent limit at every physics step.
+    with its speed-dependent limit at every physics step. After the period, the position and
+    velocity stages are recomputed (``mj_step1``: no state changes), so poses and the IMUs'
+    orientation and angular velocity describe the state at the tick, as in the batched env
+    (:mod:`envs.humanoid_batch`); accelerometers and efforts are those of the last physics step.
     """
 
     def __init__(
@@ -84,6 +87,7 @@ class SimRobot(Robot):
         self._ticks += 1
         steps = int(round((self._ticks * self.control_dt - self.data.time) / self.model.opt.timestep))
         mujoco.mj_step(self.model, self.data, nstep=max(1, steps))
+        mujoco.mj_step1(self.model, self.data)
         return self.read_state()
 
     def read_state(self) -> RobotState:

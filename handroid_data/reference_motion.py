@@ -104,6 +104,23 @@ class ReferenceMotion:
         """Time of every frame, s, shape (T,)."""
         return np.arange(self.num_frames) / self.fps
 
+    def every(self, step: int) -> ReferenceMotion:
+        """Every ``step``-th frame (frame rate ``fps / step``); velocities are instantaneous
+        values and stay as they are."""
+        import dataclasses
+
+        k = slice(None, None, int(step))
+        return dataclasses.replace(
+            self,
+            fps=self.fps / step,
+            joint_pos=self.joint_pos[k],
+            joint_vel=self.joint_vel[k],
+            body_pos=self.body_pos[k],
+            body_quat=self.body_quat[k],
+            body_lin_vel=self.body_lin_vel[k],
+            body_ang_vel=self.body_ang_vel[k],
+        )
+
     def body_index(self, name: str) -> int:
         try:
             return self.body_names.index(name)
@@ -337,3 +354,38 @@ def reference_from_qpos(
         body_ang_vel=angular_velocity(quat, dt),
         anchor_body=anchor_body,
     )
+
+
+def start_qpos(model, reference: ReferenceMotion, frame: int = 0) -> np.ndarray:
+    """A configuration (nq,) with the reference's joints at ``frame`` and the floating base
+    placed so that the anchor body has the reference's pose."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    qpos = model.qpos0.copy()
+    qadr = [model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names]
+    qpos[qadr] = reference.joint_pos[frame]
+    root = robot_root_body(model)
+    free = [
+        j
+        for j in range(model.njnt)
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and model.jnt_bodyid[j] == root
+    ]
+    if not free:
+        raise ReferenceMotionError("start_qpos: the model has no floating base to place")
+    adr = model.jnt_qposadr[free[0]]
+    qpos[adr : adr + 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    anchor = model.body(reference.anchor_body).id
+    rot_a0 = data.xmat[anchor].reshape(3, 3)
+    pos_a0 = data.xpos[anchor].copy()
+    i = reference.body_index(reference.anchor_body)
+    rot_a = np.zeros(9)
+    mujoco.mju_quat2Mat(rot_a, reference.body_quat[frame, i])
+    rot_root = rot_a.reshape(3, 3) @ rot_a0.T
+    quat_root = np.zeros(4)
+    mujoco.mju_mat2Quat(quat_root, rot_root.reshape(9))
+    qpos[adr : adr + 3] = reference.body_pos[frame, i] - rot_root @ pos_a0
+    qpos[adr + 3 : adr + 7] = quat_root
+    return qpos

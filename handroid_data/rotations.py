@@ -53,3 +53,38 @@ def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, np.float64).reshape(9))
     return q
+
+
+def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by unit wxyz quaternions ``q`` (..., 4)."""
+    w = q[..., :1]
+    u = q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_apply_inverse(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by the inverse of unit wxyz quaternions ``q`` (..., 4):
+    world-frame vectors into the frame that ``q`` rotates to the world."""
+    return quat_apply(quat_conj(q), v)
+
+
+def yaw_quat(q: np.ndarray) -> np.ndarray:
+    """The rotation about world z (wxyz, (..., 4)) of the heading of unit quaternions ``q``:
+    the yaw of each frame's x axis projected on the ground plane."""
+    x = quat_apply(q, np.broadcast_to(np.array([1.0, 0.0, 0.0]), q[..., 1:].shape))
+    half = 0.5 * np.arctan2(x[..., 1], x[..., 0])
+    zero = np.zeros_like(half)
+    return np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
+
+
+def quat_angle(q: np.ndarray) -> np.ndarray:
+    """Rotation angle (rad, in [0, pi]) of unit wxyz quaternions (..., 4)."""
+    return 2.0 * np.arctan2(np.linalg.norm(q[..., 1:], axis=-1), np.abs(q[..., 0]))
+
+
+def matrix_6d(q: np.ndarray) -> np.ndarray:
+    """The first two columns of the rotation matrix of ``q`` (..., 4), flattened (..., 6): a
+    continuous orientation feature for networks."""
+    mat = quat_to_matrix(q)
+    return mat[..., :, :2].reshape(*q.shape[:-1], 6)

@@ -1,4 +1,5 @@
-"""``handroid eval grasp``: evaluate a grasp controller on held-out object poses."""
+"""``handroid eval``: grasp controllers on held-out object poses (``grasp``), tracking policies on
+randomised held-out episodes beside open-loop playback (``track``)."""
 
 from __future__ import annotations
 
@@ -37,6 +38,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(run=_eval)
 
+    t = sub.add_parser(
+        "track", help="a tracking policy vs open-loop playback on randomised held-out episodes"
+    )
+    t.add_argument("--policy", type=Path, required=True, help="policy folder (handroid train track --out)")
+    t.add_argument("--reference", type=Path, default=None, help="reference to track (default: the policy's)")
+    t.add_argument("--episodes", type=int, default=20)
+    t.add_argument("--seed", type=int, default=0, help="evaluation seed (streams disjoint from training's)")
+    t.add_argument("--nominal", action="store_true", help="nominal physics instead of the training's ranges")
+    t.add_argument("--record", action="store_true", help="write each rollout as an MCAP episode")
+    t.add_argument("--out", type=Path, required=True)
+    t.set_defaults(run=_eval_track)
+
 
 def _eval(args: argparse.Namespace) -> int:
     from policies.grasp_eval import evaluate
@@ -63,4 +76,22 @@ def _eval(args: argparse.Namespace) -> int:
         )
         print((out / "results.md").read_text())
         print(f"wrote {out / 'results.json'}, {out / 'results.md'}, {out / 'results.png'}")
+    return 0
+
+
+def _eval_track(args: argparse.Namespace) -> int:
+    from envs.tracking_task import Randomization
+    from policies.tracking_eval import evaluate_tracking, results_table
+
+    payload = evaluate_tracking(
+        args.policy,
+        args.episodes,
+        args.seed,
+        args.out,
+        args.reference,
+        args.record,
+        Randomization.none() if args.nominal else None,
+    )
+    print(results_table(payload))
+    print(f"wrote {args.out / 'results.json'}, results.md, joints.png, hip_path.png")
     return 0

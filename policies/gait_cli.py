@@ -1,14 +1,17 @@
 """``handroid gait``: plan ZMP walking references and play them open-loop.
 
-    handroid gait plan [--vx 0.1] [--vy 0] [--yaw-rate 0] [--duration 6] [--cycle 0.72]
-                       [--ratio 2] [--step-height 0.02] [--com-height H] [--fps 50]
+    handroid gait plan [--vx 0.05] [--vy 0] [--yaw-rate 0] [--duration 12] [--cycle 1.0]
+                       [--ratio 2] [--step-height 0.01] [--crouch 0.02] [--com-height H] [--fps 50]
                        [--footsteps steps.json] --out ref.npz [--plot plot.png]
-    handroid gait play ref.npz --backend sim [--json result.json]
+    handroid gait play ref.npz --backend sim [--policy DIR] [--json result.json]
 
 ``plan`` runs the planner (footsteps, ZMP preview control, swing feet) and the per-frame mink
-IK, writes the reference motion and prints its checks (ZMP margin, CoM error, stance slip).
+IK, writes the reference motion and prints its checks (ZMP margin, CoM error, stance slip) and
+what it demands of the servos (peak joint speed and torque against each servo's limits,
+:mod:`policies.gait.demands`), with a warning naming every joint the servos cannot follow.
 ``play`` commands the reference's joint positions open-loop through the servo model and
-prints the distance walked, the time until a fall and the tracking errors.
+prints the distance walked, the time until a fall and the tracking errors; with ``--policy``
+a trained tracking policy (``handroid train track``) closes the loop on the same reference.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import argparse
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -29,13 +33,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     plan = sub.add_parser(
         "plan", help="plan a walking reference motion (.npz)", description="plan a walking reference"
     )
-    plan.add_argument("--vx", type=float, default=0.1, help="forward velocity (m/s)")
+    plan.add_argument("--vx", type=float, default=0.05, help="forward velocity (m/s)")
     plan.add_argument("--vy", type=float, default=0.0, help="lateral velocity, + = left (m/s)")
     plan.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate, + = left (rad/s)")
-    plan.add_argument("--duration", type=float, default=6.0, help="plan length incl. standing phases (s)")
-    plan.add_argument("--cycle", type=float, default=0.72, help="gait cycle T_cyc (s)")
+    plan.add_argument("--duration", type=float, default=12.0, help="plan length incl. standing phases (s)")
+    plan.add_argument("--cycle", type=float, default=1.0, help="gait cycle T_cyc (s)")
     plan.add_argument("--ratio", type=float, default=2.0, help="single/double-support ratio rho")
-    plan.add_argument("--step-height", type=float, default=0.02, help="peak swing-foot height (m)")
+    plan.add_argument("--step-height", type=float, default=0.01, help="peak swing-foot height (m)")
+    plan.add_argument(
+        "--crouch",
+        type=float,
+        default=0.02,
+        help="CoM this much lower than standing (m), unless --com-height",
+    )
     plan.add_argument("--com-height", type=float, default=None, help="CoM height (m); default: the model's")
     plan.add_argument("--fps", type=float, default=50.0, help="reference frame rate (1/s)")
     plan.add_argument("--footsteps", type=Path, help="JSON footstep list instead of the velocity command")
@@ -46,12 +56,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     play = sub.add_parser("play", help="play a reference open-loop", description="play a reference open-loop")
     play.add_argument("reference", type=Path, help="reference motion (.npz)")
     play.add_argument("--backend", choices=BACKENDS, default="sim", help="where to play it")
+    play.add_argument("--policy", type=Path, help="tracking policy folder: play closed-loop")
     play.add_argument("--json", type=Path, help="also write the figures as JSON here")
     play.set_defaults(run=_play)
 
 
 def _plan(args: argparse.Namespace) -> int:
     from envs.scenes import load_model
+    from policies.gait.demands import servo_demands
     from policies.gait.footsteps import GaitTiming, footsteps_from_json
     from policies.gait.gait_ik import reference_from_plan
     from policies.gait.planner import GaitParameters, plan_gait
@@ -62,6 +74,7 @@ def _plan(args: argparse.Namespace) -> int:
         timing=GaitTiming(cycle=args.cycle, ratio=args.ratio),
         step_height=args.step_height,
         com_height=args.com_height,
+        crouch=args.crouch,
         fps=args.fps,
     )
     steps = footsteps_from_json(args.footsteps) if args.footsteps is not None else None
@@ -86,6 +99,15 @@ def _plan(args: argparse.Namespace) -> int:
         plot_zmp(plan, args.plot, title=f"Handroid ZMP gait: {what}", ik_com=ik.com)
         print(f"plot: {args.plot}")
     print(f"wrote {args.out}: {report.line()} ({elapsed:.1f} s)")
+    demands = servo_demands(model, reference)
+    print(f"servo demands: {demands.line()}")
+    over = demands.over(1.0)
+    if over:
+        print(
+            f"warning: the servos cannot follow {', '.join(over)} (speed or torque beyond the servo "
+            "model's limit): slow the gait (--cycle, --vx), lower --step-height or crouch more (--crouch)",
+            file=sys.stderr,
+        )
     return 0
 
 
@@ -94,6 +116,8 @@ def _play(args: argparse.Namespace) -> int:
     from policies.gait.playback import play_open_loop
 
     reference = ReferenceMotion.load(args.reference)
+    if args.policy is not None:
+        return _play_closed_loop(args, reference)
     result = play_open_loop(reference, backend=args.backend)
     if args.json is not None:
         _write_json(
@@ -107,6 +131,30 @@ def _play(args: argparse.Namespace) -> int:
         f"(planned {math.degrees(result.planned_heading_change):.1f} deg), "
         f"RMS joint error {result.joint_rms:.3f} rad (legs {result.leg_joint_rms:.3f} rad), "
         f"RMS body-position error {result.body_pos_rms * 1e3:.1f} mm"
+    )
+    return 0
+
+
+def _play_closed_loop(args: argparse.Namespace, reference) -> int:
+    from policies.tracking.evaluate import run_episode
+    from policies.tracking.policy import TrackingController, TrackingPolicy
+
+    result = run_episode(reference, TrackingController(TrackingPolicy.load(args.policy), reference))
+    if args.json is not None:
+        _write_json(
+            args.json,
+            {
+                "reference": str(args.reference),
+                "backend": args.backend,
+                "policy": str(args.policy),
+                **result.figures(),
+            },
+        )
+    fall = "none" if result.time_to_fall is None else f"{result.time_to_fall:.2f} s"
+    print(
+        f"{args.reference} on {args.backend} with {args.policy}: time until fall {fall}, "
+        f"distance ratio {result.distance_ratio:.2f}, joint error {result.joint_error_rad:.3f} rad, "
+        f"body-position error {result.body_pos_error_m * 1e3:.1f} mm (anchor frame)"
     )
     return 0
 

@@ -1,4 +1,5 @@
-"""``handroid train grasp``: train the diffusion grasp policy on a Handroid LeRobot dataset."""
+"""``handroid train``: the diffusion grasp policy on a Handroid LeRobot dataset (``grasp``), and
+the RL tracking policy on a reference motion (``track``)."""
 
 from __future__ import annotations
 
@@ -76,6 +77,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=_train)
 
+    t = sub.add_parser("track", help="RL (PPO) tracking policy for a reference motion, in the batched env")
+    t.add_argument(
+        "--reference", type=Path, required=True, help="reference motion (.npz): gait plan / keyframe export"
+    )
+    t.add_argument(
+        "--out", type=Path, required=True, help="output folder: policy, checkpoints, config, curve"
+    )
+    t.add_argument("--envs", type=int, default=256, help="simulated robots stepped together")
+    t.add_argument(
+        "--iterations", type=int, default=3000, help="PPO iterations (24 steps of every robot each)"
+    )
+    t.add_argument(
+        "--physics-dt", type=float, default=None, help="physics step (s); default the scene's 2 ms"
+    )
+    t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.set_defaults(run=_train_track)
+
 
 def _train(args: argparse.Namespace) -> int:
     from handroid_data.errors import HandroidError
@@ -113,5 +133,25 @@ def _train(args: argparse.Namespace) -> int:
         cfg = make_config(args.config, **overrides)
     max_seconds = None if args.max_minutes is None else 60.0 * args.max_minutes
     summary = train(cfg, args.dataset, args.out, args.resume, not args.no_progress, max_seconds, args.init)
+    print(summary.line())
+    return 0
+
+
+def _train_track(args: argparse.Namespace) -> int:
+    from envs.tracking_task import TrackingConfig
+    from policies.tracking.training import TrainSettings, train
+
+    for flag, value in (("--envs", args.envs), ("--iterations", args.iterations)):
+        if value < 1:
+            from handroid_data.errors import HandroidError
+
+            raise HandroidError(f"{flag}: expected an integer >= 1, got {value}")
+    settings = TrainSettings(
+        num_envs=args.envs,
+        iterations=args.iterations,
+        seed=args.seed,
+        task=TrackingConfig(physics_dt=args.physics_dt),
+    )
+    summary = train(args.reference, args.out, settings, resume=args.resume, progress=not args.no_progress)
     print(summary.line())
     return 0

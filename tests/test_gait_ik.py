@@ -11,11 +11,12 @@ import pytest
 from envs.handroid_body import HIP_BODY
 from envs.scenes import load_model
 from handroid_data.cli import main
-from handroid_data.reference_motion import ReferenceMotion
+from handroid_data.reference_motion import ReferenceMotion, start_qpos
 from handroid_data.spec import SPEC
+from policies.gait.footsteps import GaitTiming
 from policies.gait.gait_ik import reference_from_plan
-from policies.gait.planner import plan_gait
-from policies.gait.playback import play_open_loop, start_qpos
+from policies.gait.planner import GaitParameters, plan_gait
+from policies.gait.playback import play_open_loop
 from policies.gait.quality import plan_report, stance_slip
 
 COMMANDS = {
@@ -25,6 +26,8 @@ COMMANDS = {
     "sidestep": (0.0, 0.04, 0.0),
 }
 DURATION = 2.4  # s: 3 steps (2 moving, 1 closing) between the standing phases
+BRISK = GaitParameters(timing=GaitTiming(cycle=0.72), step_height=0.02, crouch=0.0)
+"""0.36 s steps, 2 cm lift, no crouch: the figures below are this gait's."""
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +39,7 @@ def model():
 def solved(model):
     out = {}
     for name, command in COMMANDS.items():
-        plan = plan_gait(model, command=command, duration=DURATION)
+        plan = plan_gait(model, BRISK, command=command, duration=DURATION)
         reference, ik = reference_from_plan(model, plan)
         out[name] = (plan, ik, reference)
     return out
@@ -102,12 +105,12 @@ def test_open_loop_playback_reports_the_baseline(solved):
 
 def test_cli_plan_and_play(tmp_path, capsys):
     out, plot, js = tmp_path / "ref.npz", tmp_path / "plot.png", tmp_path / "play.json"
-    code = main(["gait", "plan", "--vx", "0.06", "--duration", "2.0", "--out", str(out), "--plot", str(plot)])
+    code = main(["gait", "plan", "--duration", "2.4", "--out", str(out), "--plot", str(plot)])
     assert code == 0
     text = capsys.readouterr().out
-    assert "T_ds 0.120 s, T_ss 0.240 s, 2 steps" in text and "ZMP margin" in text and "stance slip" in text
+    assert "T_ds 0.167 s, T_ss 0.333 s, 2 steps" in text and "ZMP margin" in text and "stance slip" in text
     assert plot.stat().st_size > 10_000 and plot.read_bytes()[:4] == b"\x89PNG"
-    assert ReferenceMotion.load(out).num_frames == 101
+    assert ReferenceMotion.load(out).num_frames == 121
     assert main(["gait", "play", str(out), "--backend", "sim", "--json", str(js)]) == 0
     text = capsys.readouterr().out
     assert "distance walked" in text and "time until fall" in text and "RMS joint error" in text
@@ -121,7 +124,7 @@ def test_cli_reports_bad_input_without_traceback(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith(f"handroid gait: error: {bad}: missing field(s)")
     assert main(["gait", "plan", "--duration", "1.0", "--out", str(tmp_path / "r.npz")]) == 2
-    assert "duration: expected >= 1.640 s" in capsys.readouterr().err
+    assert "duration: expected >= 1.733 s" in capsys.readouterr().err
     assert not (tmp_path / "r.npz").exists()
     with pytest.raises(SystemExit):
         main(["gait", "play", str(bad), "--backend", "real"])

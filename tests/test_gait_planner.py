@@ -37,9 +37,14 @@ def model():
     return load_model("humanoid")
 
 
+# The planner's mechanics are checked on a brisk gait (0.36 s steps, 2 cm lift, no crouch);
+# the defaults are slower (see test_default_gait_is_inside_the_servo_envelope).
+BRISK = GaitParameters(timing=GaitTiming(cycle=0.72), step_height=0.02, crouch=0.0)
+
+
 @pytest.fixture(scope="module")
 def plans(model):
-    return {name: plan_gait(model, command=cmd, duration=4.0) for name, cmd in COMMANDS.items()}
+    return {name: plan_gait(model, BRISK, command=cmd, duration=4.0) for name, cmd in COMMANDS.items()}
 
 
 def test_timing_follows_the_paper():
@@ -156,7 +161,7 @@ def test_explicit_footsteps(model, tmp_path):
     timing = GaitTiming()
     schedule = schedule_from_footsteps(steps, start.left, start.right, timing)
     assert [p.swing for p in schedule.phases] == [None, Side.RIGHT, None, Side.LEFT, None, Side.RIGHT, None]
-    assert schedule.duration == pytest.approx(0.6 + 3 * 0.36 - 0.12 + 0.8)
+    assert schedule.duration == pytest.approx(0.6 + 3 * timing.step - timing.double_support + 0.8)
     plan = plan_gait(model, footsteps=steps, duration=3.0)
     assert plan.times[-1] == pytest.approx(3.0) and plan.command is None
     assert plan.zmp_margins().min() > 0.004
@@ -180,7 +185,8 @@ def test_too_short_or_bad_commands_are_named(model):
     start = standing_pose(model)
     with pytest.raises(GaitError) as err:
         plan_from_command(0.1, 0.0, 0.0, 1.0, start.left, start.right, GaitTiming())
-    assert str(err.value) == "duration: expected >= 1.640 s for one step with this timing, found 1.0 s"
+    # 0.6 s standing + one 0.5 s step - its 0.167 s double support + 0.8 s standing
+    assert str(err.value) == "duration: expected >= 1.733 s for one step with this timing, found 1.0 s"
     with pytest.raises(GaitError, match=r"command: field 'vx': expected a finite value, found nan"):
         plan_from_command(float("nan"), 0.0, 0.0, 3.0, start.left, start.right, GaitTiming())
     with pytest.raises(GaitError, match=r"gait parameters: field 'step_height': expected a finite value > 0"):

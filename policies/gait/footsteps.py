@@ -65,7 +65,7 @@ class Footstep:
 class GaitTiming:
     """Durations (s) of the contact schedule; ``ratio`` is ``rho = T_ss / T_ds``."""
 
-    cycle: float = 0.72
+    cycle: float = 1.0
     ratio: float = 2.0
     initial_stance: float = 0.6
     final_stance: float = 0.8

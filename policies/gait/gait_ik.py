@@ -12,7 +12,10 @@ included (the base is how the CoM and the feet are placed):
 * a ``PostureTask`` toward the default pose, strong on the non-leg joints (head, arms,
   slides: they stay at their defaults) and weak on the legs and the hip yaw (it only picks
   among exact solutions);
-* ``ConfigurationLimit``: joint limits hold, and the knees stay bent (``knee_bend``).
+* ``ConfigurationLimit``: joint limits hold, and the knees stay bent (``knee_bend``);
+* ``DofFreezingTask`` as an equality constraint: the joints the humanoid holds (the two
+  slides) stay exactly at their defaults (a posture cost alone let them drift by 8 mm, which
+  their servos could not follow at the IK's speed).
 
 Costs are per unit of error (1/m for positions, 1/rad for angles). Each frame is warm-started
 from the previous solution and refined by ``iterations`` (12) QP solves (solver ``daqp``),
@@ -129,6 +132,10 @@ class GaitIK:
         self.posture_task = mink.PostureTask(model, cost=cost)
         self.tasks = [self.com_task, *self.feet.values(), self.torso_task, self.posture_task]
         self.limits = [mink.ConfigurationLimit(model)]
+        held = SPEC.embodiment("humanoid").held
+        self.constraints = [
+            mink.DofFreezingTask(model, dof_indices=[int(model.jnt_dofadr[model.joint(n).id]) for n in held])
+        ]
         self._sites = {side: model.site(site).id for side, site in SOLE_SITES.items()}
         ids = [model.joint(n).id for n in SPEC.joint_names]
         self._qadr = model.jnt_qposadr[ids]
@@ -167,7 +174,13 @@ class GaitIK:
             self._set_targets(plan, k)
             for _ in range(w.iterations):
                 vel = mink.solve_ik(
-                    self.configuration, self.tasks, w.dt, solver="daqp", damping=w.damping, limits=self.limits
+                    self.configuration,
+                    self.tasks,
+                    w.dt,
+                    solver="daqp",
+                    damping=w.damping,
+                    limits=self.limits,
+                    constraints=self.constraints,
                 )
                 self.configuration.integrate_inplace(vel, w.dt)
             # The QP keeps the joints within their limits up to its tolerance (~1e-6); clip the rest.

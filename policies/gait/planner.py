@@ -4,8 +4,14 @@ and swing-foot trajectories, all sampled at the reference frame rate.
 Frames and units: world frame (z up), m, s, rad. The plan starts from the humanoid scene's
 ``home`` keyframe (the default pose, standing on the floor): its sole sites give the starting
 footsteps and the ground height, its CoM the start of the CoM trajectory, and, by default,
-the constant CoM height ``h`` (the CoM's height above the soles at the default pose, about
-0.16 m) of the linear inverted pendulum.
+the constant CoM height ``h`` of the linear inverted pendulum: the CoM's height above the
+soles at the default pose (about 0.16 m) less a crouch (2 cm), so the knees stay bent.
+
+The defaults (cycle 1.0 s, rho 2, step height 1 cm, crouch 2 cm; the CLI's 0.05 m/s) keep every
+joint of the walk within about 60 % of its servo's velocity limit: with the legs nearly
+straight (no crouch) a swing needs large knee angles for a small lift, and at the earlier
+0.72 s cycle and 2 cm steps the knees had to turn at 15 rad/s (2.3 times the 2XC430's
+6.8 rad/s), so open-loop playback fell and no policy could follow it.
 """
 
 from __future__ import annotations
@@ -45,7 +51,9 @@ class GaitParameters:
         timing: Cycle duration, single/double-support ratio and the standing phases (s).
         step_height: Peak swing-foot height above the ground, m.
         com_height: Constant CoM height of the pendulum above the ground, m; ``None`` = the
-            model's at the default pose.
+            model's at the default pose less ``crouch``.
+        crouch: How much lower than at the default pose the CoM walks when ``com_height``
+            is ``None``, m.
         fps: Reference frame rate, 1/s; the planner and the IK run at ``dt = 1 / fps``.
         q_y: Preview-control weight of the ZMP error, 1/m^2.
         r: Preview-control weight of the jerk increment.
@@ -53,8 +61,9 @@ class GaitParameters:
     """
 
     timing: GaitTiming = field(default_factory=GaitTiming)
-    step_height: float = 0.02
+    step_height: float = 0.01
     com_height: float | None = None
+    crouch: float = 0.02
     fps: float = 50.0
     q_y: float = 1.0
     r: float = 1e-6
@@ -69,6 +78,10 @@ class GaitParameters:
                 raise GaitError(
                     f"gait parameters: field {name!r}: expected a finite value > 0, found {value}"
                 )
+        if not math.isfinite(self.crouch) or self.crouch < 0.0:
+            raise GaitError(
+                f"gait parameters: field 'crouch': expected a finite value >= 0, found {self.crouch}"
+            )
 
 
 @dataclass(frozen=True)
@@ -158,8 +171,8 @@ class GaitPlan:
 def plan_gait(
     model: mujoco.MjModel,
     params: GaitParameters | None = None,
-    command: tuple[float, float, float] = (0.1, 0.0, 0.0),
-    duration: float = 6.0,
+    command: tuple[float, float, float] = (0.05, 0.0, 0.0),
+    duration: float = 12.0,
     footsteps: Sequence[Footstep] | None = None,
 ) -> GaitPlan:
     """Plan a walk from the ``home`` pose of ``model``.
@@ -186,7 +199,7 @@ def plan_gait(
     times = np.arange(n_frames) * dt
     # The two soles are mirror images: one box serves both feet.
     sole = SoleBox.from_model(model, FOOT_GEOMS[Side.LEFT], SOLE_SITES[Side.LEFT])
-    com_height = params.com_height if params.com_height is not None else start.com_height
+    com_height = params.com_height if params.com_height is not None else start.com_height - params.crouch
     zmp_ref = desired_zmp(schedule, sole, times, start.com[:2])
     controller = ZmpPreviewController(dt, com_height, q_y=params.q_y, r=params.r, horizon=params.horizon)
     lipm = controller.run(zmp_ref, start.com[:2])

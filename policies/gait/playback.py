@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from handroid_data.errors import HandroidError
-from handroid_data.reference_motion import ReferenceMotion, robot_root_body
+from handroid_data.reference_motion import ReferenceMotion, start_qpos
 from handroid_data.spec import SPEC
 
 BACKENDS: tuple[str, ...] = ("sim",)
@@ -78,39 +78,6 @@ class PlaybackResult:
 
 def _yaw(mat: np.ndarray) -> float:
     return math.atan2(mat[1, 0], mat[0, 0])
-
-
-def start_qpos(model: mujoco.MjModel, reference: ReferenceMotion, frame: int = 0) -> np.ndarray:
-    """A configuration (nq,) with the reference's joints at ``frame`` and the floating base
-    placed so that the anchor body has the reference's pose."""
-    data = mujoco.MjData(model)
-    qpos = model.qpos0.copy()
-    qadr = [model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names]
-    qpos[qadr] = reference.joint_pos[frame]
-    root = robot_root_body(model)
-    free = [
-        j
-        for j in range(model.njnt)
-        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and model.jnt_bodyid[j] == root
-    ]
-    if not free:
-        raise HandroidError("gait play: the model has no floating base to place")
-    adr = model.jnt_qposadr[free[0]]
-    qpos[adr : adr + 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
-    data.qpos[:] = qpos
-    mujoco.mj_kinematics(model, data)
-    anchor = model.body(reference.anchor_body).id
-    rot_a0 = data.xmat[anchor].reshape(3, 3)
-    pos_a0 = data.xpos[anchor].copy()
-    i = reference.body_index(reference.anchor_body)
-    rot_a = np.zeros(9)
-    mujoco.mju_quat2Mat(rot_a, reference.body_quat[frame, i])
-    rot_root = rot_a.reshape(3, 3) @ rot_a0.T
-    quat_root = np.zeros(4)
-    mujoco.mju_mat2Quat(quat_root, rot_root.reshape(9))
-    qpos[adr : adr + 3] = reference.body_pos[frame, i] - rot_root @ pos_a0
-    qpos[adr + 3 : adr + 7] = quat_root
-    return qpos
 
 
 def play_open_loop(reference: ReferenceMotion, backend: str = "sim") -> PlaybackResult:

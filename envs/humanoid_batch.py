@@ -1,0 +1,260 @@
+"""N humanoid simulations stepped together on MuJoCo's thread pool (``mujoco.batch.Batch``).
+
+The model is the ``humanoid`` scene of :func:`envs.scenes.load_model` (same bodies, geoms,
+servos, time step and solver) plus three contact sensors that change no physics: robot-robot
+contacts (self-collision) and each foot's contact with the floor. One control period runs
+``mj_step`` ``substeps`` times inside C threads (no Python per physics step, no Python loop
+over simulations) and then computes the position and velocity stages, so every bound array
+(body poses, velocities, sensors) describes the state at the end of the period, as
+:class:`envs.sim_robot.SimRobot` reports it.
+
+Arrays are (N, ...) numpy views; joints in spec order; world frame (z up); quaternions wxyz.
+
+Servo randomisation (per simulation, through ``Batch.expand``): the PD gains ``kp`` and ``kd``
+scale together (``actuator_gainprm`` columns 4 and 6 of MuJoCo's ``dcmotor``), and the torque
+limit scales both the saturation (``actuator_forcerange``) and the stall torque of the
+torque-speed line (the winding resistance, column 0, scales inversely), so the whole line
+through the peak torque and the velocity limit scales.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+from envs.handroid_body import TIP_SITES, TORSO
+from envs.scenes import scene_path
+from handroid_data.reference_motion import robot_root_body
+from handroid_data.spec import SPEC
+
+# Column indices of MuJoCo's dcmotor actuator_gainprm: resistance (ohm), kp, kd.
+_GAIN_R, _GAIN_KP, _GAIN_KD = 0, 4, 6
+FOOT_BODIES = {"left": "m3_roll_link", "right": "m4_roll_link"}
+"""The foot (sole) body of each leg: the distal link of modules III and IV."""
+
+
+def training_model() -> mujoco.MjModel:
+    """The humanoid scene with the contact sensors ``self_contact``, ``left_foot_contact`` and
+    ``right_foot_contact`` (1 when touching, else 0) added; physics unchanged."""
+    spec = mujoco.MjSpec.from_file(str(scene_path("humanoid")))
+    # intprm: data = found (1), reduce = none-but-count (1), num = 1 contact reported
+    spec.add_sensor(
+        name="self_contact",
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=mujoco.mjtObj.mjOBJ_XBODY,
+        objname=TORSO,
+        reftype=mujoco.mjtObj.mjOBJ_XBODY,
+        refname=TORSO,
+        intprm=[1, 1, 1],
+    )
+    for side, body in FOOT_BODIES.items():
+        spec.add_sensor(
+            name=f"{side}_foot_contact",
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_XBODY,
+            objname=body,
+            reftype=mujoco.mjtObj.mjOBJ_GEOM,
+            refname="floor",
+            intprm=[1, 1, 1],
+        )
+    return spec.compile()
+
+
+class HumanoidBatch:
+    """``num_envs`` humanoids under the servo model, advanced one control period at a time.
+
+    Args:
+        num_envs: Number of simulations N.
+        control_dt: Control period, s (a multiple of the model's 2 ms physics step).
+        nthread: Threads of the batch (0: every CPU).
+        body_names: Bodies whose poses and velocities are read (default: none).
+        timestep: Physics step, s (default: the scene's 2 ms, as on ``SimRobot``).
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        control_dt: float = 0.02,
+        nthread: int = 0,
+        body_names: tuple[str, ...] = (),
+        timestep: float | None = None,
+    ) -> None:
+        self.model = m = training_model()
+        if timestep is not None:
+            m.opt.timestep = timestep
+        self.num_envs = num_envs
+        self.substeps = int(round(control_dt / m.opt.timestep))
+        if self.substeps < 1 or abs(self.substeps * m.opt.timestep - control_dt) > 1e-9:
+            raise ValueError(
+                f"HumanoidBatch: control_dt: expected a multiple of the {m.opt.timestep} s physics step, "
+                f"got {control_dt}"
+            )
+        self.control_dt = control_dt
+        self.batch = Batch(m, nsim=num_envs, nthread=nthread)
+        self.qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
+        self.vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in SPEC.joint_names])
+        if [m.actuator(n).id for n in SPEC.joint_names] != list(range(m.nu)):
+            raise ValueError(
+                "HumanoidBatch: expected the scene's actuators to be the 27 servos in spec order"
+            )
+        root = robot_root_body(m)
+        free = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == root)
+        self.root_qadr = int(m.jnt_qposadr[free])
+        self.root_vadr = int(m.jnt_dofadr[free])
+        self.root_body = root
+        self.body_ids = np.array([m.body(n).id for n in body_names], dtype=int)
+        self.foot_ids = np.array([m.body(b).id for b in FOOT_BODIES.values()])
+        self.foot_site_ids = np.array([m.site(TIP_SITES[k]).id for k in ("III", "IV")])
+        adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
+        self._imu_quat = adr["imu_torso_quat"]
+        self._imu_gyro = adr["imu_torso_gyro"]
+        self._self_contact = adr["self_contact"]
+        self._foot_contact = np.array([adr["left_foot_contact"], adr["right_foot_contact"]])
+        b = self.batch
+        self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self.xfrc = b.bind("xfrc_applied")
+        self.xpos, self.xquat = b.bind("xpos"), b.bind("xquat")
+        self.cvel, self.subtree_com = b.bind("cvel"), b.bind("subtree_com")
+        self.site_xpos = b.bind("site_xpos")
+        self.sensordata = b.bind("sensordata")
+        self._nominal = nominal_physics(m)
+        self._floor = m.geom("floor").id
+        self.reset_to_keyframe()
+
+    # --- state -------------------------------------------------------------------------
+
+    def reset_to_keyframe(self, ids: np.ndarray | None = None) -> None:
+        """Put simulations ``ids`` (default all) at the scene's ``home`` keyframe."""
+        self.batch.reset(ids, keyframe=self.model.key("home").id)
+
+    def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, targets: np.ndarray) -> None:
+        """Set positions (n, nq), velocities (n, nv) and servo targets (n, 27) of ``ids``."""
+        ids = np.asarray(ids)
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE.value)
+        self.qpos[ids] = qpos
+        self.qvel[ids] = qvel
+        self.ctrl[ids] = targets
+        self.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL.value)
+
+    def step(self, previous: np.ndarray, targets: np.ndarray, latency: np.ndarray | None = None) -> None:
+        """Advance every simulation by one control period.
+
+        Args:
+            previous: (N, 27) the targets of the last period, held during the latency.
+            targets: (N, 27) the new joint position targets (rad / m).
+            latency: (N,) int, physics steps (2 ms) before each simulation's new targets
+                reach its servos; ``None`` = no latency.
+        """
+        vel = mujoco.mjtStage.mjSTAGE_VEL.value
+        if latency is None or not np.any(latency):
+            self.ctrl[:] = targets
+            self.batch.step(nstep=self.substeps, stage=vel)
+            return
+        latency = np.minimum(latency, self.substeps)
+        self.ctrl[:] = np.where((latency == 0)[:, None], targets, previous)
+        done = 0
+        for edge in np.unique(latency[latency > 0]):
+            self.batch.step(nstep=int(edge) - done, stage=vel)
+            done = int(edge)
+            arrived = latency == edge
+            self.ctrl[arrived] = targets[arrived]
+        if done < self.substeps:
+            self.batch.step(nstep=self.substeps - done, stage=vel)
+
+    @property
+    def joint_pos(self) -> np.ndarray:
+        """(N, 27) joint positions, rad / m."""
+        return self.qpos[:, self.qadr]
+
+    @property
+    def joint_vel(self) -> np.ndarray:
+        """(N, 27) joint velocities, rad/s / m/s."""
+        return self.qvel[:, self.vadr]
+
+    @property
+    def imu_quat(self) -> np.ndarray:
+        """(N, 4) torso IMU orientation, sensor to world, wxyz."""
+        return self.sensordata[:, self._imu_quat : self._imu_quat + 4]
+
+    @property
+    def imu_gyro(self) -> np.ndarray:
+        """(N, 3) torso IMU angular velocity in the sensor frame, rad/s."""
+        return self.sensordata[:, self._imu_gyro : self._imu_gyro + 3]
+
+    @property
+    def self_contact(self) -> np.ndarray:
+        """(N,) 1.0 where two robot geoms touch."""
+        return self.sensordata[:, self._self_contact]
+
+    @property
+    def foot_contact(self) -> np.ndarray:
+        """(N, 2) 1.0 where the left / right foot touches the floor."""
+        return self.sensordata[:, self._foot_contact]
+
+    def body_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (N, B, 3) m and orientations (N, B, 4) of the bodies named at construction."""
+        return self.xpos[:, self.body_ids], self.xquat[:, self.body_ids]
+
+    def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame linear velocity of each body's origin (N, B, 3) m/s and its angular
+        velocity (N, B, 3) rad/s, from MuJoCo's ``cvel`` (spatial velocity about the subtree
+        centre of mass of the robot's root body)."""
+        cvel = self.cvel[:, self.body_ids]
+        ang, lin = cvel[..., :3], cvel[..., 3:]
+        arm = self.xpos[:, self.body_ids] - self.subtree_com[:, self.root_body][:, None, :]
+        return lin + np.cross(ang, arm), ang
+
+    # --- randomisation -----------------------------------------------------------------
+
+    def set_physics(
+        self,
+        ids: np.ndarray,
+        friction: np.ndarray,
+        mass_scale: np.ndarray,
+        gain_scale: np.ndarray,
+        torque_scale: np.ndarray,
+    ) -> None:
+        """Per-simulation physics of ``ids`` (n,), see :func:`scaled_physics`: floor sliding
+        friction (n,), link mass scales (n, nbody), servo gain and torque-limit scales (n, 27)."""
+        ids = np.asarray(ids)
+        fields = scaled_physics(self._nominal, self._floor, friction, mass_scale, gain_scale, torque_scale)
+        for name, value in fields.items():
+            self.batch.expand(name)[ids] = value
+        self.batch.set_const(ids)
+
+
+def nominal_physics(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """The model fields :func:`scaled_physics` scales, copied from ``model``."""
+    names = ("actuator_gainprm", "actuator_forcerange", "body_mass", "body_inertia", "geom_friction")
+    return {n: getattr(model, n).copy() for n in names}
+
+
+def scaled_physics(
+    nominal: dict[str, np.ndarray],
+    floor: int,
+    friction: np.ndarray,
+    mass_scale: np.ndarray,
+    gain_scale: np.ndarray,
+    torque_scale: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Model fields (leading axis n) for n draws of randomised physics (module docstring).
+
+    Args:
+        nominal: :func:`nominal_physics` of the model.
+        floor: Geom id of the floor, whose sliding friction becomes ``friction`` (n,).
+        mass_scale: (n, nbody) factors on every body's mass and inertia.
+        gain_scale: (n, 27) factors on each servo's kp and kd.
+        torque_scale: (n, 27) factors on each servo's peak torque and stall torque.
+    """
+    n = len(friction)
+    stack = {k: np.broadcast_to(v, (n, *v.shape)).copy() for k, v in nominal.items()}
+    stack["geom_friction"][:, floor, 0] = friction
+    stack["body_mass"] *= mass_scale
+    stack["body_inertia"] *= mass_scale[..., None]
+    g = stack["actuator_gainprm"]
+    g[..., _GAIN_KP] *= gain_scale
+    g[..., _GAIN_KD] *= gain_scale
+    g[..., _GAIN_R] /= torque_scale
+    stack["actuator_forcerange"] *= torque_scale[..., None]
+    return stack

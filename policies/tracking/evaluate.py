@@ -1,0 +1,152 @@
+"""Tracking a reference on ``SimRobot``, closed-loop with a policy or open-loop, and measured.
+
+An episode starts at the reference's first frame (joints, and the floating base placed so the
+anchor has the reference's pose) with the physics drawn from a :class:`Randomization` (floor
+friction, link masses, servo gains and torque limits; ``SimRobot`` has no action latency), and
+plays every frame. Figures, over the frames until the end or a fall:
+
+* ``joint_error_rad``: mean |q - q_ref| over the controlled joints (rad);
+* ``body_pos_error_m``: mean distance between each reference body's position in the anchor
+  frame and the robot's (m), the anchor excluded;
+* ``distance_ratio``: the anchor's travel along the reference's direction over the
+  reference's whole travel (a fall ends the travel);
+* ``fell``: the anchor tilted past 45 deg or sank below 60 % of its start height (the
+  open-loop playback's rule, :mod:`policies.gait.playback`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import mujoco
+import numpy as np
+
+from envs.humanoid_batch import nominal_physics, scaled_physics
+from envs.sim_robot import SimRobot
+from envs.tracking_task import CONTROLLED, Randomization
+from handroid_data.reference_motion import ReferenceMotion, start_qpos
+from handroid_data.rotations import quat_apply_inverse
+from policies.gait.playback import FALL_HEIGHT, FALL_TILT, TRAVEL_MIN
+from policies.tracking.policy import TrackingController
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One episode's figures (module docstring) and its traces: ``times`` (K,) s, joint
+    positions ``joint_pos`` (K, 27) and the anchor's world path ``anchor_path`` (K, 3)."""
+
+    fell: bool
+    time_to_fall: float | None
+    joint_error_rad: float
+    body_pos_error_m: float
+    distance_ratio: float
+    times: np.ndarray
+    joint_pos: np.ndarray
+    anchor_path: np.ndarray
+
+    def figures(self) -> dict:
+        d = asdict(self)
+        for k in ("times", "joint_pos", "anchor_path"):
+            d.pop(k)
+        return d
+
+
+def randomize(robot: SimRobot, rng: np.random.Generator, r: Randomization) -> None:
+    """Draw ``robot``'s physics from ``r`` (as the batched env draws each episode's)."""
+    m = robot.model
+    nominal = getattr(robot, "_nominal_physics", None)
+    if nominal is None:
+        nominal = robot._nominal_physics = nominal_physics(m)
+    fields = scaled_physics(
+        nominal,
+        m.geom("floor").id,
+        rng.uniform(*r.friction, size=1),
+        rng.uniform(*r.mass_scale, size=(1, m.nbody)),
+        rng.uniform(*r.gain_scale, size=(1, 27)),
+        rng.uniform(*r.torque_scale, size=(1, 27)),
+    )
+    for name, value in fields.items():
+        getattr(m, name)[:] = value[0]
+    mujoco.mj_setConst(m, robot.data)
+
+
+def _anchor_frame(pos: np.ndarray, quat: np.ndarray, anchor: int) -> np.ndarray:
+    """Body positions (B, 3) relative to the anchor, in the anchor frame."""
+    return quat_apply_inverse(quat[anchor][None], pos - pos[anchor][None])
+
+
+def run_episode(
+    reference: ReferenceMotion,
+    controller: TrackingController | None,
+    robot: SimRobot | None = None,
+    rng: np.random.Generator | None = None,
+    randomization: Randomization | None = None,
+    writer=None,
+) -> EpisodeResult:
+    """Play ``reference`` once on ``robot`` (default: a fresh humanoid ``SimRobot``), with
+    ``controller`` or open-loop (``None``: the servos get the reference's joints), physics drawn
+    from ``randomization`` with ``rng`` (``None``: nominal). With ``writer`` (an
+    ``EpisodeWriter``), every tick's joint states, commands and IMUs are logged."""
+    robot = robot or SimRobot("humanoid", control_hz=reference.fps)
+    robot.reset()
+    if randomization is not None:
+        randomize(robot, rng or np.random.default_rng(), randomization)
+    model, data = robot.model, robot.data
+    data.qpos[:] = start_qpos(model, reference, 0)
+    data.qvel[:] = 0.0
+    robot.command(reference.joint_pos[0])
+    mujoco.mj_forward(model, data)
+    state = robot.read_state()
+    if controller is not None:
+        controller.reset(state, 0)
+    body_ids = np.array([model.body(n).id for n in reference.body_names])
+    a = reference.body_index(reference.anchor_body)
+    others = np.array([i for i in range(len(body_ids)) if i != a])
+    start_z = float(data.xpos[body_ids[a], 2])
+    times, q, path, joint_err, body_err = [0.0], [state.position], [data.xpos[body_ids[a]].copy()], [], []
+    fell_at = None
+    for k in range(1, reference.num_frames):
+        targets = controller.targets(state) if controller is not None else reference.joint_pos[k]
+        robot.command(targets)
+        state = robot.step()
+        if controller is not None:
+            controller.observe(state)
+        if writer is not None:
+            writer.log_joint_commands(state.time, targets)
+            writer.log_joint_states(state.time, state.position, state.velocity, state.effort)
+            for name, imu in state.imu.items():
+                writer.log_imu(name, state.time, imu.quat, imu.angular_velocity, imu.linear_acceleration)
+        pos, quat = data.xpos[body_ids], data.xquat[body_ids]
+        ref_rel = _anchor_frame(reference.body_pos[k], reference.body_quat[k], a)
+        rel = _anchor_frame(pos, quat, a)
+        body_err.append(float(np.mean(np.linalg.norm(rel[others] - ref_rel[others], axis=-1))))
+        joint_err.append(
+            float(np.mean(np.abs(state.position[CONTROLLED] - reference.joint_pos[k, CONTROLLED])))
+        )
+        times.append(k / reference.fps)
+        q.append(state.position)
+        path.append(pos[a].copy())
+        tilt = math.acos(min(1.0, max(-1.0, float(data.xmat[body_ids[a]].reshape(3, 3)[2, 2]))))
+        if tilt > FALL_TILT or pos[a, 2] < FALL_HEIGHT * start_z:
+            fell_at = k / reference.fps
+            break
+    path_arr = np.array(path)
+    whole = reference.body_pos[-1, a, :2] - reference.body_pos[0, a, :2]
+    moved = path_arr[-1, :2] - path_arr[0, :2]
+    if np.linalg.norm(whole) > TRAVEL_MIN:
+        ratio = float(moved @ whole / np.linalg.norm(whole) ** 2)
+    else:
+        ratio = float("nan")
+    if writer is not None:
+        writer.log_event(state.time, "success", success=fell_at is None)
+    return EpisodeResult(
+        fell=fell_at is not None,
+        time_to_fall=fell_at,
+        joint_error_rad=float(np.mean(joint_err)),
+        body_pos_error_m=float(np.mean(body_err)),
+        distance_ratio=ratio,
+        times=np.array(times),
+        joint_pos=np.array(q),
+        anchor_path=path_arr,
+    )

@@ -1,0 +1,161 @@
+"""A trained tracking policy folder, loaded for deployment, and the controller that runs it on
+any :class:`envs.robot.Robot`.
+
+The folder (written by :mod:`policies.tracking.training`) holds ``policy.pt`` (the actor's
+weights and settings), ``config.json`` (the task configuration it was trained with) and
+``reference.npz`` (the motion it tracks). :class:`TrackingController` keeps the same
+histories as the batched env and builds the observation with the same function
+(:func:`envs.tracking_task.actor_observation`), so a policy trained there runs here unchanged.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from envs.robot import RobotState
+from envs.tracking_task import (
+    CONTROLLED,
+    HISTORY,
+    OBSERVED,
+    Randomization,
+    TrackingConfig,
+    TrackingReference,
+    TrackingRewards,
+    TrackingTerminations,
+    actor_observation,
+    joint_targets,
+)
+from handroid_data.errors import HandroidError
+from handroid_data.reference_motion import ReferenceMotion
+from policies.tracking.training import CONFIG_FILE, POLICY_FILE, REFERENCE_FILE
+
+
+class PolicyFolderError(HandroidError):
+    """Raised for a policy folder that is missing files or does not fit the reference."""
+
+
+def task_config(raw: dict) -> TrackingConfig:
+    """A :class:`TrackingConfig` from its ``asdict`` form (``config.json``'s ``task``)."""
+
+    def tup(d: dict) -> dict:
+        return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+    return TrackingConfig(
+        control_hz=raw["control_hz"],
+        physics_dt=raw.get("physics_dt"),
+        action_scale=raw["action_scale"],
+        action_offset=raw["action_offset"],
+        rewards=TrackingRewards(**tup(raw["rewards"])),
+        terminations=TrackingTerminations(**raw["terminations"]),
+        randomization=Randomization(**tup(raw["randomization"])),
+    )
+
+
+@dataclass
+class TrackingPolicy:
+    """The actor (observation (1, D) float32 -> action (1, 9), the Gaussian's mean), its task
+    and its reference."""
+
+    actor: torch.nn.Module
+    task: TrackingConfig
+    motion: ReferenceMotion
+    folder: Path
+
+    @classmethod
+    def load(cls, folder: str | Path) -> TrackingPolicy:
+        folder = Path(folder)
+        for name in (POLICY_FILE, CONFIG_FILE, REFERENCE_FILE):
+            if not (folder / name).is_file():
+                raise PolicyFolderError(
+                    f"{folder}: not a tracking policy folder: {name} is missing "
+                    f"(expected {POLICY_FILE}, {CONFIG_FILE} and {REFERENCE_FILE}, "
+                    "as `handroid train track` writes them)"
+                )
+        try:
+            raw = json.loads((folder / CONFIG_FILE).read_text())
+            task = task_config(raw["task"])
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise PolicyFolderError(f"{folder / CONFIG_FILE}: field 'task': unreadable ({exc})") from None
+        return cls(
+            _load_actor(folder / POLICY_FILE), task, ReferenceMotion.load(folder / REFERENCE_FILE), folder
+        )
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        obs = TensorDict({"policy": torch.from_numpy(observation)}, batch_size=[len(observation)])
+        with torch.inference_mode():
+            return self.actor(obs).numpy().astype(np.float64)
+
+
+def _load_actor(path: Path) -> torch.nn.Module:
+    """The rsl-rl actor saved in ``path`` (see :mod:`policies.tracking.training`)."""
+    from rsl_rl.utils import resolve_class
+
+    try:
+        saved = torch.load(path, map_location="cpu", weights_only=True)
+        actor_class, actor_cfg = resolve_class(saved["actor"])
+        dummy = TensorDict({"policy": torch.zeros(1, saved["obs_dim"])}, batch_size=[1])
+        actor = actor_class(dummy, {"actor": ["policy"]}, "actor", saved["num_actions"], **actor_cfg)
+        actor.load_state_dict(saved["state_dict"])
+    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
+        raise PolicyFolderError(f"{path}: not a tracking policy's weights ({exc})") from None
+    return actor.eval()
+
+
+class TrackingController:
+    """Runs ``policy`` on one robot along ``reference`` (default: the policy's own).
+
+    Call :meth:`reset` with the state at the start frame, then :meth:`targets` once per control
+    period: it returns the 27 joint targets that move the robot toward the next frame.
+    """
+
+    def __init__(self, policy: TrackingPolicy, reference: ReferenceMotion | None = None) -> None:
+        self.policy = policy
+        self.ref = TrackingReference(reference or policy.motion, policy.task.control_hz)
+        self.frame = np.zeros(1, dtype=int)
+        self.q_hist = np.zeros((1, HISTORY, len(OBSERVED)))
+        self.qd_hist = np.zeros_like(self.q_hist)
+        self.a_hist = np.zeros((1, HISTORY, len(CONTROLLED)))
+
+    def reset(self, state: RobotState, frame: int = 0) -> None:
+        self.frame[:] = frame
+        self.q_hist[:] = state.position[OBSERVED]
+        self.qd_hist[:] = state.velocity[OBSERVED]
+        self.a_hist[:] = 0.0
+
+    @property
+    def done(self) -> bool:
+        """Whether the reference's last frame has been reached."""
+        return int(self.frame[0]) >= self.ref.num_frames - 1
+
+    def targets(self, state: RobotState) -> np.ndarray:
+        """Targets (27,) for the next period from the state measured now (the current frame)."""
+        imu = state.imu["torso"]
+        obs = actor_observation(
+            self.ref,
+            self.frame,
+            imu.quat[None],
+            imu.angular_velocity[None],
+            self.q_hist,
+            self.qd_hist,
+            self.a_hist,
+        )
+        action = self.policy(obs)
+        self.frame = np.minimum(self.frame + 1, self.ref.num_frames - 1)
+        self._last_action = action
+        return joint_targets(self.policy.task, self.ref, self.frame, action)[0]
+
+    def observe(self, state: RobotState) -> None:
+        """Record the state measured after a period (the histories the next step sees)."""
+        for hist, new in (
+            (self.q_hist, state.position[OBSERVED]),
+            (self.qd_hist, state.velocity[OBSERVED]),
+            (self.a_hist, self._last_action[0]),
+        ):
+            hist[:, 1:] = hist[:, :-1]
+            hist[:, 0] = new
