@@ -6,8 +6,9 @@ a tour of the commands: model checks; scripted teleop grasp demonstrations recor
 converted to a LeRobot dataset (and its training windows loaded); the diffusion grasp policy
 fine-tuned on that dataset from the shipped checkpoint (or trained from scratch when none is
 installed); the trained policy evaluated on held-out poses with the results table and plot;
-Rerun recordings of one demonstration and one rollout; a walking reference planned and played
-open-loop.
+Rerun recordings of one demonstration and one rollout; the default walking reference planned,
+played open-loop (the baseline, which falls), then closed-loop with the shipped RL tracking
+policy, recorded and saved for Rerun.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from pathlib import Path
 QUICK_OBJECTS = "wd40,chip_tube,sprayer"
 SHIPPED_POLICY = Path(__file__).resolve().parents[1] / "assets" / "policies" / "grasp_diffusion"
 """The checkpoint that ships with the project (``handroid train grasp``, see the README)."""
+SHIPPED_WALK = Path(__file__).resolve().parents[1] / "assets" / "policies" / "track_walk"
+"""The tracking policy for the default walk (``handroid train track``, see the README)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -86,14 +89,35 @@ def _run(args: argparse.Namespace) -> int:
     gait.mkdir(exist_ok=True)
     ok.append(
         _stage(
-            "6. a ZMP walking reference, planned with mink IK",
-            ["gait", "plan", "--duration", "3" if args.quick else "6", "--out", str(gait / "walk.npz"),
-             "--plot", str(gait / "walk.png")],
+            "6. the default ZMP walking reference, planned with mink IK",
+            ["gait", "plan", "--out", str(gait / "walk.npz"), "--plot", str(gait / "walk.png")],
         )
-    )  # fmt: skip
+    )
     ok.append(
         _stage("7. ... played open-loop (the tracking baseline)", ["gait", "play", str(gait / "walk.npz")])
     )
+    tracked = gait / "tracked_walk.mcap"
+    if SHIPPED_WALK.is_dir():
+        ok.append(
+            _stage(
+                f"8. ... tracked closed-loop by the shipped RL policy ({SHIPPED_WALK.name}), recorded",
+                [
+                    "gait",
+                    "play",
+                    str(gait / "walk.npz"),
+                    "--policy",
+                    str(SHIPPED_WALK),
+                    "--record",
+                    str(tracked),
+                ],
+            )
+        )
+        ok.append(
+            _stage(
+                "9. Rerun recording of the tracked walk",
+                ["viz", str(tracked), "--save", str(out / "walk.rrd")],
+            )
+        )
     failed = ok.count(False)
     print(f"\n== done in {time.perf_counter() - start:.0f} s, {failed} stage(s) failed. Outputs in {out}:")
     print(f"  demonstrations: {grasp / 'episodes'}   (handroid mcap info {demo_episode})")
@@ -103,7 +127,8 @@ def _run(args: argparse.Namespace) -> int:
     print(f"  results:        {evaluation / 'results.md'}, results.json, results.png")
     rerun = Path(sys.executable).parent / "rerun"
     print(f"  Rerun:          {rerun} {out / 'demonstration.rrd'}   and   {rerun} {out / 'rollout.rrd'}")
-    print(f"  gait:           {gait / 'walk.npz'}, {gait / 'walk.png'}")
+    print(f"  gait:           {gait / 'walk.npz'}, {gait / 'walk.png'}, tracked: {tracked}")
+    print(f"  Rerun (walk):   {rerun} {out / 'walk.rrd'}")
     return 0 if failed == 0 else 1
 
 

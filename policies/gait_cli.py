@@ -3,7 +3,7 @@
     handroid gait plan [--vx 0.05] [--vy 0] [--yaw-rate 0] [--duration 12] [--cycle 1.0]
                        [--ratio 2] [--step-height 0.01] [--crouch 0.02] [--com-height H] [--fps 50]
                        [--footsteps steps.json] --out ref.npz [--plot plot.png]
-    handroid gait play ref.npz --backend sim [--policy DIR] [--json result.json]
+    handroid gait play ref.npz --backend sim [--policy DIR] [--record EPISODE.mcap] [--json result.json]
 
 ``plan`` runs the planner (footsteps, ZMP preview control, swing feet) and the per-frame mink
 IK, writes the reference motion and prints its checks (ZMP margin, CoM error, stance slip) and
@@ -11,7 +11,9 @@ what it demands of the servos (peak joint speed and torque against each servo's 
 :mod:`policies.gait.demands`), with a warning naming every joint the servos cannot follow.
 ``play`` commands the reference's joint positions open-loop through the servo model and
 prints the distance walked, the time until a fall and the tracking errors; with ``--policy``
-a trained tracking policy (``handroid train track``) closes the loop on the same reference.
+a trained tracking policy (``handroid train track``) closes the loop on the same reference;
+``--record`` writes the rollout as an MCAP episode (source ``policy`` with a policy, else
+``keyframe``: a played motion) that ``handroid viz`` and ``convert`` take.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     play.add_argument("reference", type=Path, help="reference motion (.npz)")
     play.add_argument("--backend", choices=BACKENDS, default="sim", help="where to play it")
     play.add_argument("--policy", type=Path, help="tracking policy folder: play closed-loop")
+    play.add_argument("--record", type=Path, help="also record the rollout as an MCAP episode here")
     play.add_argument("--json", type=Path, help="also write the figures as JSON here")
     play.set_defaults(run=_play)
 
@@ -118,6 +121,8 @@ def _play(args: argparse.Namespace) -> int:
     reference = ReferenceMotion.load(args.reference)
     if args.policy is not None:
         return _play_closed_loop(args, reference)
+    if args.record is not None:
+        _record(args, reference, None)
     result = play_open_loop(reference, backend=args.backend)
     if args.json is not None:
         _write_json(
@@ -139,7 +144,8 @@ def _play_closed_loop(args: argparse.Namespace, reference) -> int:
     from policies.tracking.evaluate import run_episode
     from policies.tracking.policy import TrackingController, TrackingPolicy
 
-    result = run_episode(reference, TrackingController(TrackingPolicy.load(args.policy), reference))
+    controller = TrackingController(TrackingPolicy.load(args.policy), reference)
+    result = _record(args, reference, controller) if args.record else run_episode(reference, controller)
     if args.json is not None:
         _write_json(
             args.json,
@@ -157,6 +163,18 @@ def _play_closed_loop(args: argparse.Namespace, reference) -> int:
         f"body-position error {result.body_pos_error_m * 1e3:.1f} mm (anchor frame)"
     )
     return 0
+
+
+def _record(args: argparse.Namespace, reference, controller):
+    """One rollout of ``reference`` (closed-loop with ``controller``, else open-loop) written
+    to ``args.record`` as an MCAP episode; returns its :class:`EpisodeResult`."""
+    from policies.tracking.evaluate import open_recording, run_episode
+
+    source = "policy" if controller is not None else "keyframe"
+    with open_recording(args.record, f"track {args.reference.name}", source) as writer:
+        result = run_episode(reference, controller, writer=writer)
+    print(f"recorded {args.record}")
+    return result
 
 
 def _write_json(path: Path, payload: dict) -> None:

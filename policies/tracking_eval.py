@@ -24,7 +24,7 @@ from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.spec import SPEC
-from policies.tracking.evaluate import EpisodeResult, run_episode
+from policies.tracking.evaluate import EpisodeResult, open_recording, run_episode
 from policies.tracking.plot import plot_hip_path, plot_joints
 from policies.tracking.policy import TrackingController, TrackingPolicy
 
@@ -65,9 +65,8 @@ def evaluate_tracking(
         for mode in runs:
             rng = np.random.default_rng(np.random.SeedSequence([EVAL_STREAM, seed, i]))
             controller = TrackingController(policy, reference) if mode == "policy" else None
-            writer = (
-                _writer(out / f"{mode}_{i:03d}.mcap", reference_path or policy_dir, seed) if record else None
-            )
+            task = f"track {Path(reference_path or policy_dir).name}"
+            writer = open_recording(out / f"{mode}_{i:03d}.mcap", task, seed=seed) if record else None
             try:
                 runs[mode].append(run_episode(reference, controller, None, rng, r, writer))
             finally:
@@ -120,13 +119,3 @@ def results_table(payload: dict) -> str:
         )
     rows.append("| paper, RL tracking (sim) | | | 0.12 | 0.0019 | |")
     return "\n".join(rows) + "\n"
-
-
-def _writer(path: Path, source: Path, seed: int):
-    from handroid_data.episode_metadata import EpisodeMetadata
-    from handroid_data.episode_writer import EpisodeWriter
-
-    meta = EpisodeMetadata(
-        embodiment="humanoid", task=f"track {Path(source).name}", object=None, source="policy", seed=seed
-    )
-    return EpisodeWriter(path, meta, overwrite=True)

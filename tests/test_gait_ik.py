@@ -107,14 +107,23 @@ def test_cli_plan_and_play(tmp_path, capsys):
     out, plot, js = tmp_path / "ref.npz", tmp_path / "plot.png", tmp_path / "play.json"
     code = main(["gait", "plan", "--duration", "2.4", "--out", str(out), "--plot", str(plot)])
     assert code == 0
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
     assert "T_ds 0.167 s, T_ss 0.333 s, 2 steps" in text and "ZMP margin" in text and "stance slip" in text
+    assert "servo demands: peak joint speed" in text and "warning" not in captured.err
     assert plot.stat().st_size > 10_000 and plot.read_bytes()[:4] == b"\x89PNG"
     assert ReferenceMotion.load(out).num_frames == 121
     assert main(["gait", "play", str(out), "--backend", "sim", "--json", str(js)]) == 0
     text = capsys.readouterr().out
     assert "distance walked" in text and "time until fall" in text and "RMS joint error" in text
     assert set(json.loads(js.read_text())) >= {"distance", "time_to_fall", "joint_rms", "body_pos_rms"}
+
+
+def test_cli_warns_about_a_gait_the_servos_cannot_follow(tmp_path, capsys):
+    brisk = ["--cycle", "0.72", "--step-height", "0.02", "--crouch", "0", "--duration", "2.4"]
+    assert main(["gait", "plan", *brisk, "--out", str(tmp_path / "r.npz")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: the servos cannot follow" in err and "m3_flex2" in err and "--cycle" in err
 
 
 def test_cli_reports_bad_input_without_traceback(tmp_path, capsys):

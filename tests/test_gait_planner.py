@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from envs.scenes import load_model
+from handroid_data.spec import SPEC
 from policies.gait.footsteps import (
     Footstep,
     GaitError,
@@ -199,3 +200,31 @@ def test_polygon_helpers():
     assert polygon_margin(np.array([0.5, 0.5]), square) == pytest.approx(0.5)
     assert polygon_margin(np.array([0.5, 0.1]), square) == pytest.approx(0.1)
     assert polygon_margin(np.array([1.5, 0.5]), square) == pytest.approx(-0.5)
+
+
+def test_default_gait_is_inside_the_servo_envelope(model):
+    """The default walk asks at most ~70 % of any servo's speed and torque; the earlier brisk
+    gait (0.36 s steps, 2 cm lift, straight legs) asked about twice the knee's velocity limit."""
+    from policies.gait.demands import servo_demands
+    from policies.gait.gait_ik import reference_from_plan
+
+    default = servo_demands(model, reference_from_plan(model, plan_gait(model, duration=3.0))[0])
+    assert default.speed_ratio.max() < 0.7 and default.torque_ratio.max() < 0.8
+    assert default.over(1.0) == []
+    brisk = servo_demands(model, reference_from_plan(model, plan_gait(model, BRISK, duration=3.0))[0])
+    assert brisk.speed_ratio[[SPEC.index("m3_flex2"), SPEC.index("m4_flex2")]].min() > 1.5
+    assert {"m3_flex2", "m4_flex2"} <= set(brisk.over(1.0))
+
+
+def test_servo_torque_of_a_standing_reference_is_the_weight_on_the_legs(model):
+    """Standing still, the demand is static: the knees carry the body's weight, the arms and the
+    head their own, and nothing moves (zero speed)."""
+    from handroid_data.reference_motion import reference_from_qpos
+    from policies.gait.demands import servo_demands
+
+    still = reference_from_qpos(model, np.repeat(model.key("home").qpos[None], 5, axis=0), 50.0)
+    demands = servo_demands(model, still)
+    assert demands.peak_speed.max() < 1e-9
+    knees = [SPEC.index("m3_flex2"), SPEC.index("m4_flex2")]
+    assert 0.05 < demands.peak_torque[knees].min() < demands.peak_torque[knees].max() < 0.6
+    np.testing.assert_allclose(demands.peak_torque[knees[0]], demands.peak_torque[knees[1]], rtol=0.05)

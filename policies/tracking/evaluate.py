@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -69,6 +70,15 @@ def randomize(robot: SimRobot, rng: np.random.Generator, r: Randomization) -> No
     for name, value in fields.items():
         getattr(m, name)[:] = value[0]
     mujoco.mj_setConst(m, robot.data)
+
+
+def open_recording(path: Path, task: str, source: str = "policy", seed: int | None = None):
+    """An ``EpisodeWriter`` for a humanoid rollout (``run_episode(..., writer=...)``)."""
+    from handroid_data.episode_metadata import EpisodeMetadata
+    from handroid_data.episode_writer import EpisodeWriter
+
+    meta = EpisodeMetadata(embodiment="humanoid", task=task, object=None, source=source, seed=seed)
+    return EpisodeWriter(path, meta, overwrite=True)
 
 
 def _anchor_frame(pos: np.ndarray, quat: np.ndarray, anchor: int) -> np.ndarray:
