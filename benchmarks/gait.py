@@ -1,13 +1,14 @@
 """ZMP gait references: generation speed (planner and IK separately), reference quality and the
 open-loop playback baseline.
 
-For the default gait (vx 0.1 m/s for 6 s, cycle 0.72 s, ratio 2, step height 0.02 m, CoM
-height of the default pose, 50 frames/s), repeated and interleaved:
+For the default gait (vx 0.05 m/s for 12 s, cycle 1.0 s, ratio 2, step height 0.01 m, the CoM
+2 cm below the default pose's, 50 frames/s), repeated and interleaved:
 * planner: footsteps + desired ZMP + preview control + swing feet (``plan_gait``), frames/s;
 * IK: the per-frame mink solve (12 iterations a frame, ``GaitIK.solve``), frames/s;
 then, once per command (forward = the default gait, backward, turning, sidestep), the
-reference's checks (ZMP margin, CoM error, stance slip) and its open-loop playback through
-the servo model (distance walked, time until fall, tracking errors). Rates are medians.
+reference's checks (ZMP margin, CoM error, stance slip), its servo demands (peak speed and
+torque against the limits) and its open-loop playback through the servo model (distance
+walked, time until fall, tracking errors). Rates are medians.
 
     .venv/bin/python benchmarks/gait.py [--repeats 3]
 
@@ -30,6 +31,7 @@ import mujoco
 
 from envs.scenes import load_model
 from handroid_data.reference_motion import reference_from_qpos
+from policies.gait.demands import servo_demands
 from policies.gait.gait_ik import GaitIK
 from policies.gait.planner import GaitParameters, plan_gait
 from policies.gait.playback import play_open_loop
@@ -37,13 +39,13 @@ from policies.gait.plot import plot_zmp
 from policies.gait.quality import plan_report
 
 RESULTS = Path(__file__).resolve().parent / "results"
-DEFAULT_COMMAND = (0.1, 0.0, 0.0)
-DURATION = 6.0
+DEFAULT_COMMAND = (0.05, 0.0, 0.0)
+DURATION = 12.0
 COMMANDS = {
     "forward": DEFAULT_COMMAND,
-    "backward": (-0.08, 0.0, 0.0),
-    "turn": (0.0, 0.0, 0.5),
-    "sidestep": (0.0, 0.04, 0.0),
+    "backward": (-0.04, 0.0, 0.0),
+    "turn": (0.0, 0.0, 0.3),
+    "sidestep": (0.0, 0.03, 0.0),
 }
 
 
@@ -70,13 +72,25 @@ def main() -> None:
         reference = reference_from_qpos(model, ik.qpos, plan.fps)
         report = plan_report(plan, ik, reference, model)
         playback = play_open_loop(reference)
-        commands[name] = {"command": list(command), "plan": report.to_dict(), "playback": playback.to_dict()}
+        demands = servo_demands(model, reference)
+        commands[name] = {
+            "command": list(command),
+            "plan": report.to_dict(),
+            "servo_demands": {"peak_speed_ratio": float(demands.speed_ratio.max()),
+                              "peak_torque_ratio": float(demands.torque_ratio.max()),
+                              "line": demands.line()},
+            "playback": playback.to_dict(),
+        }  # fmt: skip
         if name == "forward":
             RESULTS.mkdir(parents=True, exist_ok=True)
             plot_zmp(
                 plan,
                 RESULTS / "gait_zmp.png",
-                title="Handroid ZMP gait, default: vx 0.1 m/s, T_cyc 0.72 s, rho 2, step height 0.02 m",
+                title=(
+                    f"Handroid ZMP gait, default: vx {DEFAULT_COMMAND[0]} m/s, "
+                    f"T_cyc {params.timing.cycle} s, "
+                    f"rho {params.timing.ratio}, step height {params.step_height} m, crouch {params.crouch} m"
+                ),
                 ik_com=ik.com,
             )
 
@@ -92,6 +106,7 @@ def main() -> None:
             "cycle_s": params.timing.cycle,
             "ratio": params.timing.ratio,
             "step_height_m": params.step_height,
+            "crouch_m": params.crouch,
             "step_length_m": DEFAULT_COMMAND[0] * params.timing.step,
             "ik_iterations_per_frame": GaitIK(model).settings.iterations,
         },

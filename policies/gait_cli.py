@@ -35,18 +35,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     plan = sub.add_parser(
         "plan", help="plan a walking reference motion (.npz)", description="plan a walking reference"
     )
-    plan.add_argument("--vx", type=float, default=0.05, help="forward velocity (m/s)")
+    plan.add_argument(
+        "--vx",
+        type=float,
+        default=0.05,
+        help="forward velocity (m/s; inside the servo envelope: -0.05 .. 0.07)",
+    )
     plan.add_argument("--vy", type=float, default=0.0, help="lateral velocity, + = left (m/s)")
     plan.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate, + = left (rad/s)")
     plan.add_argument("--duration", type=float, default=12.0, help="plan length incl. standing phases (s)")
-    plan.add_argument("--cycle", type=float, default=1.0, help="gait cycle T_cyc (s)")
+    plan.add_argument("--cycle", type=float, default=1.0, help="gait cycle T_cyc (s; 1.0 .. 1.4)")
     plan.add_argument("--ratio", type=float, default=2.0, help="single/double-support ratio rho")
-    plan.add_argument("--step-height", type=float, default=0.01, help="peak swing-foot height (m)")
+    plan.add_argument(
+        "--step-height", type=float, default=0.01, help="peak swing-foot height (m; 0.005 .. 0.015)"
+    )
     plan.add_argument(
         "--crouch",
         type=float,
         default=0.02,
-        help="CoM this much lower than standing (m), unless --com-height",
+        help="CoM this much lower than standing (m; 0.015 .. 0.025), unless --com-height",
     )
     plan.add_argument("--com-height", type=float, default=None, help="CoM height (m); default: the model's")
     plan.add_argument("--fps", type=float, default=50.0, help="reference frame rate (1/s)")
@@ -141,9 +148,12 @@ def _play(args: argparse.Namespace) -> int:
 
 
 def _play_closed_loop(args: argparse.Namespace, reference) -> int:
+    import torch
+
     from policies.tracking.evaluate import run_episode
     from policies.tracking.policy import TrackingController, TrackingPolicy
 
+    torch.set_num_threads(1)  # one robot, a small MLP: threads only contend
     controller = TrackingController(TrackingPolicy.load(args.policy), reference)
     result = _record(args, reference, controller) if args.record else run_episode(reference, controller)
     if args.json is not None:
@@ -157,9 +167,10 @@ def _play_closed_loop(args: argparse.Namespace, reference) -> int:
             },
         )
     fall = "none" if result.time_to_fall is None else f"{result.time_to_fall:.2f} s"
+    ratio = "-" if result.distance_ratio is None else f"{result.distance_ratio:.2f}"
     print(
         f"{args.reference} on {args.backend} with {args.policy}: time until fall {fall}, "
-        f"distance ratio {result.distance_ratio:.2f}, joint error {result.joint_error_rad:.3f} rad, "
+        f"distance ratio {ratio}, joint error {result.joint_error_rad:.3f} rad, "
         f"body-position error {result.body_pos_error_m * 1e3:.1f} mm (anchor frame)"
     )
     return 0

@@ -37,7 +37,8 @@ def summary(results: list[EpisodeResult]) -> dict:
     """``episodes``, ``falls`` and the mean of each figure over the episodes."""
     out: dict = {"episodes": len(results), "falls": int(sum(r.fell for r in results))}
     for key in FIGURES:
-        out[key] = float(np.mean([getattr(r, key) for r in results]))
+        values = [getattr(r, key) for r in results if getattr(r, key) is not None]
+        out[key] = float(np.mean(values)) if values else None
     return out
 
 
@@ -113,9 +114,10 @@ def results_table(payload: dict) -> str:
         ("RL tracking policy (sim)", payload),
         ("open-loop playback (sim)", payload["open_loop"]),
     ):
+        ratio = "–" if d["distance_ratio"] is None else f"{d['distance_ratio']:.2f}"
         rows.append(
             f"| {label} | {d['episodes']} | {d['falls']} | {d['joint_error_rad']:.4f} | "
-            f"{d['body_pos_error_m']:.4f} | {d['distance_ratio']:.2f} |"
+            f"{d['body_pos_error_m']:.4f} | {ratio} |"
         )
     rows.append("| paper, RL tracking (sim) | | | 0.12 | 0.0019 | |")
     return "\n".join(rows) + "\n"

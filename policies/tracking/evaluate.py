@@ -9,7 +9,8 @@ plays every frame. Figures, over the frames until the end or a fall:
 * ``body_pos_error_m``: mean distance between each reference body's position in the anchor
   frame and the robot's (m), the anchor excluded;
 * ``distance_ratio``: the anchor's travel along the reference's direction over the
-  reference's whole travel (a fall ends the travel);
+  reference's whole travel (a fall ends the travel); ``None`` for a reference that stays in
+  place (its anchor travels less than 1 cm, e.g. a squat);
 * ``fell``: the anchor tilted past 45 deg or sank below 60 % of its start height (the
   open-loop playback's rule, :mod:`policies.gait.playback`).
 """
@@ -41,7 +42,7 @@ class EpisodeResult:
     time_to_fall: float | None
     joint_error_rad: float
     body_pos_error_m: float
-    distance_ratio: float
+    distance_ratio: float | None
     times: np.ndarray
     joint_pos: np.ndarray
     anchor_path: np.ndarray
@@ -144,10 +145,7 @@ def run_episode(
     path_arr = np.array(path)
     whole = reference.body_pos[-1, a, :2] - reference.body_pos[0, a, :2]
     moved = path_arr[-1, :2] - path_arr[0, :2]
-    if np.linalg.norm(whole) > TRAVEL_MIN:
-        ratio = float(moved @ whole / np.linalg.norm(whole) ** 2)
-    else:
-        ratio = float("nan")
+    ratio = float(moved @ whole / np.linalg.norm(whole) ** 2) if np.linalg.norm(whole) > TRAVEL_MIN else None
     if writer is not None:
         writer.log_event(state.time, "success", success=fell_at is None)
     return EpisodeResult(
