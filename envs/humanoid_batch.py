@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
-from envs.handroid_body import TIP_SITES, TORSO
+from envs.handroid_body import TORSO
 from envs.scenes import scene_path
 from handroid_data.reference_motion import robot_root_body
 from handroid_data.spec import SPEC
@@ -104,8 +104,6 @@ class HumanoidBatch:
         self.root_vadr = int(m.jnt_dofadr[free])
         self.root_body = root
         self.body_ids = np.array([m.body(n).id for n in body_names], dtype=int)
-        self.foot_ids = np.array([m.body(b).id for b in FOOT_BODIES.values()])
-        self.foot_site_ids = np.array([m.site(TIP_SITES[k]).id for k in ("III", "IV")])
         adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._imu_quat = adr["imu_torso_quat"]
         self._imu_gyro = adr["imu_torso_gyro"]
@@ -113,10 +111,8 @@ class HumanoidBatch:
         self._foot_contact = np.array([adr["left_foot_contact"], adr["right_foot_contact"]])
         b = self.batch
         self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        self.xfrc = b.bind("xfrc_applied")
         self.xpos, self.xquat = b.bind("xpos"), b.bind("xquat")
         self.cvel, self.subtree_com = b.bind("cvel"), b.bind("subtree_com")
-        self.site_xpos = b.bind("site_xpos")
         self.sensordata = b.bind("sensordata")
         self._nominal = nominal_physics(m)
         self._floor = m.geom("floor").id
@@ -151,16 +147,20 @@ class HumanoidBatch:
             self.ctrl[:] = targets
             self.batch.step(nstep=self.substeps, stage=vel)
             return
+        # One batched call per distinct latency: the new targets reach each robot's servos at
+        # its edge; only the last call computes the stages the observations read.
         latency = np.minimum(latency, self.substeps)
         self.ctrl[:] = np.where((latency == 0)[:, None], targets, previous)
+        edges = [int(e) for e in np.unique(latency[latency > 0])]
+        if edges[-1] < self.substeps:
+            edges.append(self.substeps)
         done = 0
-        for edge in np.unique(latency[latency > 0]):
-            self.batch.step(nstep=int(edge) - done, stage=vel)
-            done = int(edge)
+        for edge in edges:
+            last = edge == self.substeps
+            self.batch.step(nstep=edge - done, stage=vel if last else mujoco.mjtStage.mjSTAGE_NONE.value)
+            done = edge
             arrived = latency == edge
             self.ctrl[arrived] = targets[arrived]
-        if done < self.substeps:
-            self.batch.step(nstep=self.substeps - done, stage=vel)
 
     @property
     def joint_pos(self) -> np.ndarray:

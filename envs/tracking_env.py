@@ -105,8 +105,7 @@ class TrackingEnv(VecEnv):
         term and termination over this step.
         """
         sim, ref = self.sim, self.ref
-        action = actions.detach().cpu().numpy().astype(np.float64)
-        action = np.clip(action, -100.0, 100.0)
+        action = actions.detach().cpu().numpy().astype(np.float64)  # targets are clipped to the limits
         self.previous_action, self.action = self.action, action
         self.frame = np.minimum(self.frame + 1, ref.num_frames - 1)
         previous = self.targets

@@ -6,7 +6,8 @@ Episode ``i`` of a run with ``--seed S`` draws its physics from the generator
 stream, so evaluation physics are disjoint from every training episode's. Open-loop playback
 gets the same physics as the policy's episode of the same index. Writes into ``out``:
 ``results.json`` (``{"episodes", "falls", "joint_error_rad", "body_pos_error_m",
-"distance_ratio", ..., "open_loop": {same figures}, "per_episode": [...]}``), ``results.md``,
+"distance_ratio", "tracked_s", ..., "open_loop": {same figures}, "per_episode": [...]}``;
+``tracked_s`` is the mean simulated time the figures cover, until the end or a fall), ``results.md``,
 ``joints.png`` (tracked vs reference controlled joints of episode 0) and ``hip_path.png``
 (the hip's path of every episode, both modes); with ``record``, one MCAP episode per rollout
 (``policy_<i>.mcap`` / ``open_loop_<i>.mcap``, source ``policy``).
@@ -30,7 +31,7 @@ from policies.tracking.policy import TrackingController, TrackingPolicy
 
 EVAL_STREAM = 7_919_001
 """First word of every evaluation seed sequence (training uses ``default_rng(seed)``)."""
-FIGURES = ("joint_error_rad", "body_pos_error_m", "distance_ratio")
+FIGURES = ("joint_error_rad", "body_pos_error_m", "distance_ratio", "tracked_s")
 
 
 def summary(results: list[EpisodeResult]) -> dict:
@@ -107,8 +108,8 @@ def evaluate_tracking(
 def results_table(payload: dict) -> str:
     """The Markdown table of a ``results.json`` payload, with the paper's figures."""
     rows = [
-        "| | episodes | falls | joint error (rad) | body position error (m) | distance ratio |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| | episodes | falls | tracked (s) | joint error (rad) | body position error (m) | distance ratio |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for label, d in (
         ("RL tracking policy (sim)", payload),
@@ -116,8 +117,8 @@ def results_table(payload: dict) -> str:
     ):
         ratio = "–" if d["distance_ratio"] is None else f"{d['distance_ratio']:.2f}"
         rows.append(
-            f"| {label} | {d['episodes']} | {d['falls']} | {d['joint_error_rad']:.4f} | "
-            f"{d['body_pos_error_m']:.4f} | {ratio} |"
+            f"| {label} | {d['episodes']} | {d['falls']} | {d['tracked_s']:.2f} | "
+            f"{d['joint_error_rad']:.4f} | {d['body_pos_error_m']:.4f} | {ratio} |"
         )
-    rows.append("| paper, RL tracking (sim) | | | 0.12 | 0.0019 | |")
+    rows.append("| paper, RL tracking (sim) | | | | 0.12 | 0.0019 | |")
     return "\n".join(rows) + "\n"

@@ -33,3 +33,8 @@ def test_demo_quick(tmp_path, capsys):
         rrd = Rrd.read(tmp_path / f"{name}.rrd")
         assert rrd.n_recordings == 1 and any(e.startswith("/world/robot") for e in rrd.entities)
     assert ReferenceMotion.load(tmp_path / "gait" / "walk.npz").joint_pos.shape[1] == 27
+    # The default walk, tracked by the shipped policy, recorded and saved for Rerun.
+    tracked = EpisodeReader(tmp_path / "gait" / "tracked_walk.mcap")
+    assert tracked.complete and tracked.episode_metadata.source == "policy"
+    rrd = Rrd.read(tmp_path / "walk.rrd")
+    assert rrd.n_recordings == 1 and any(e.startswith("/world/robot") for e in rrd.entities)

@@ -108,9 +108,11 @@ def test_eval_cli_writes_the_documented_results(trained, tmp_path, capsys):
     for name in ("results.md", "joints.png", "hip_path.png", "policy_000.mcap", "open_loop_001.mcap"):
         assert (out / name).is_file(), name
     assert "RL tracking policy (sim)" in capsys.readouterr().out
-    # The recordings are ordinary episodes: `mcap info` reads them.
+    # The recordings are ordinary episodes: `mcap info` reads them, `convert` takes them.
     assert main(["mcap", "info", str(out / "policy_000.mcap")]) == 0
     assert "policy" in capsys.readouterr().out
+    assert main(["convert", str(out), "--out", str(tmp_path / "dataset"), "--fps", "50"]) == 0
+    assert "converted 4 episodes" in capsys.readouterr().out
 
 
 def test_closed_loop_gait_play(trained, walk_path, capsys):

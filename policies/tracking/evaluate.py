@@ -47,8 +47,14 @@ class EpisodeResult:
     joint_pos: np.ndarray
     anchor_path: np.ndarray
 
+    @property
+    def tracked_s(self) -> float:
+        """Simulated time the figures cover (until the end or the fall), s."""
+        return float(self.times[-1])
+
     def figures(self) -> dict:
         d = asdict(self)
+        d["tracked_s"] = self.tracked_s
         for k in ("times", "joint_pos", "anchor_path"):
             d.pop(k)
         return d

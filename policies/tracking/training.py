@@ -141,7 +141,7 @@ class TrainSummary:
 
 def _write_json(path: Path, payload) -> None:
     with atomic_output(path, "w") as f:
-        json.dump(payload, f, indent=1)
+        json.dump(payload, f, indent=None if isinstance(payload, list) else 1)
 
 
 def _save_policy(runner, out: Path, ppo: PPOSettings) -> None:
@@ -257,7 +257,7 @@ def train(
         row.update(env.pop_statistics())
         row.update({f"loss/{k}": float(v) for k, v in loss.items()})
         row["action_std"] = float(runner.alg.get_policy().output_std.mean())
-        curve.append(row)
+        curve.append({k: float(f"{v:.5g}") if isinstance(v, float) else v for k, v in row.items()})
         if bar is not None:
             bar.update(1)
             bar.set_postfix(
