@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from envs.humanoid_batch import nominal_physics, scaled_physics
+from envs.scenes import load_model
 from envs.sim_robot import SimRobot
 from envs.tracking_task import CONTROLLED, Randomization
 from handroid_data.reference_motion import ReferenceMotion, start_qpos
@@ -63,11 +64,8 @@ class EpisodeResult:
 def randomize(robot: SimRobot, rng: np.random.Generator, r: Randomization) -> None:
     """Draw ``robot``'s physics from ``r`` (as the batched env draws each episode's)."""
     m = robot.model
-    nominal = getattr(robot, "_nominal_physics", None)
-    if nominal is None:
-        nominal = robot._nominal_physics = nominal_physics(m)
     fields = scaled_physics(
-        nominal,
+        nominal_physics(load_model(robot.scene)),  # scaled from the scene's values, not the robot's
         m.geom("floor").id,
         rng.uniform(*r.friction, size=1),
         rng.uniform(*r.mass_scale, size=(1, m.nbody)),
