@@ -91,6 +91,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument(
         "--physics-dt", type=float, default=None, help="physics step (s); default the scene's 2 ms"
     )
+    t.add_argument(
+        "--task-config",
+        type=Path,
+        default=None,
+        help='JSON overriding task fields, e.g. {"rewards": {"body_pos": [1.0, 0.01]}} (default: the paper)',
+    )
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -138,7 +144,10 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _train_track(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from envs.tracking_task import TrackingConfig
+    from policies.tracking.policy import task_overrides
     from policies.tracking.training import TrainSettings, train
 
     for flag, value in (("--envs", args.envs), ("--iterations", args.iterations)):
@@ -146,11 +155,14 @@ def _train_track(args: argparse.Namespace) -> int:
             from handroid_data.errors import HandroidError
 
             raise HandroidError(f"{flag}: expected an integer >= 1, got {value}")
+    task = TrackingConfig() if args.task_config is None else task_overrides(args.task_config)
+    if args.physics_dt is not None:
+        task = dataclasses.replace(task, physics_dt=args.physics_dt)
     settings = TrainSettings(
         num_envs=args.envs,
         iterations=args.iterations,
         seed=args.seed,
-        task=TrackingConfig(physics_dt=args.physics_dt),
+        task=task,
     )
     summary = train(args.reference, args.out, settings, resume=args.resume, progress=not args.no_progress)
     print(summary.line())

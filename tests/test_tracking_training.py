@@ -186,3 +186,21 @@ def test_controller_reaches_the_end_of_the_reference(trained):
         robot.command(targets)
         controller.observe(robot.step())
     assert controller.done
+
+
+def test_task_config_file_overrides_named_fields(tmp_path):
+    from policies.tracking.policy import task_overrides
+
+    good = tmp_path / "task.json"
+    good.write_text(
+        json.dumps({"rewards": {"body_pos": [1.0, 0.01]}, "randomization": {"push_velocity": 0.0}})
+    )
+    task = task_overrides(good)
+    assert task.rewards.body_pos == (1.0, 0.01) and task.randomization.push_velocity == 0.0
+    assert task.rewards.body_ori == (1.0, 0.15)  # the rest stays the paper's
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"rewards": {"bodypos": [1.0, 0.01]}}))
+    with pytest.raises(
+        PolicyFolderError, match=r"bad.json: field 'rewards.bodypos': unknown; expected one of"
+    ):
+        task_overrides(bad)
