@@ -46,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("--episodes", type=int, default=20)
     t.add_argument("--seed", type=int, default=0, help="evaluation seed (streams disjoint from training's)")
     t.add_argument("--nominal", action="store_true", help="nominal physics instead of the training's ranges")
+    t.add_argument("--pushes", action="store_true", help="kick the torso as in training (default: no pushes)")
     t.add_argument("--record", action="store_true", help="write each rollout as an MCAP episode")
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=_eval_track)
@@ -95,6 +96,7 @@ def _eval_track(args: argparse.Namespace) -> int:
         args.reference,
         args.record,
         Randomization.none() if args.nominal else None,
+        args.pushes,
     )
     print(results_table(payload))
     print(f"wrote {args.out / 'results.json'}, results.md, joints.png, hip_path.png")

@@ -51,6 +51,7 @@ def evaluate_tracking(
     reference_path: Path | None = None,
     record: bool = False,
     randomization: Randomization | None = None,
+    pushes: bool = False,
 ) -> dict:
     """Run ``episodes`` of the policy and of open-loop playback; write the files (module
     docstring) and return the ``results.json`` payload. ``randomization`` defaults to the
@@ -70,7 +71,7 @@ def evaluate_tracking(
             task = f"track {Path(reference_path or policy_dir).name}"
             writer = open_recording(out / f"{mode}_{i:03d}.mcap", task, seed=seed) if record else None
             try:
-                runs[mode].append(run_episode(reference, controller, None, rng, r, writer))
+                runs[mode].append(run_episode(reference, controller, None, rng, r, writer, pushes))
             finally:
                 if writer is not None:
                     writer.close()
@@ -82,6 +83,7 @@ def evaluate_tracking(
         "seed": seed,
         "eval_seeds": f"SeedSequence([{EVAL_STREAM}, {seed}, i]) for i < {episodes}",
         "randomization": {k: v for k, v in vars(r).items()},
+        "pushes": pushes,
         "per_episode": {mode: [res.figures() for res in rs] for mode, rs in runs.items()},
     }
     with atomic_output(out / "results.json", "w") as f:

@@ -98,15 +98,20 @@ def run_episode(
     rng: np.random.Generator | None = None,
     randomization: Randomization | None = None,
     writer=None,
+    pushes: bool = False,
 ) -> EpisodeResult:
     """Play ``reference`` once on ``robot`` (default: a fresh humanoid ``SimRobot``), with
     ``controller`` or open-loop (``None``: the servos get the reference's joints), physics drawn
-    from ``randomization`` with ``rng`` (``None``: nominal). With ``writer`` (an
-    ``EpisodeWriter``), every tick's joint states, commands and IMUs are logged."""
+    from ``randomization`` with ``rng`` (``None``: nominal). With ``pushes``, the torso is kicked
+    as in training (every ``push_interval`` s, up to ``push_velocity`` m/s horizontally). With
+    ``writer`` (an ``EpisodeWriter``), every tick's joint states, commands and IMUs are logged."""
     robot = robot or SimRobot("humanoid", control_hz=reference.fps)
     robot.reset()
+    rng = rng or np.random.default_rng()
     if randomization is not None:
-        randomize(robot, rng or np.random.default_rng(), randomization)
+        randomize(robot, rng, randomization)
+    push = pushes and randomization is not None and randomization.push_velocity > 0.0
+    next_push = rng.uniform(*randomization.push_interval) if push else np.inf
     model, data = robot.model, robot.data
     data.qpos[:] = start_qpos(model, reference, 0)
     data.qvel[:] = 0.0
@@ -121,7 +126,14 @@ def run_episode(
     start_z = float(data.xpos[body_ids[a], 2])
     times, q, path, joint_err, body_err = [0.0], [state.position], [data.xpos[body_ids[a]].copy()], [], []
     fell_at = None
+    root_v = model.jnt_dofadr[
+        next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
+    ]
     for k in range(1, reference.num_frames):
+        if k / reference.fps >= next_push:
+            v = randomization.push_velocity
+            data.qvel[root_v : root_v + 2] += rng.uniform(-v, v, size=2)
+            next_push += rng.uniform(*randomization.push_interval)
         targets = controller.targets(state) if controller is not None else reference.joint_pos[k]
         robot.command(targets)
         state = robot.step()
