@@ -2,8 +2,9 @@
 
 An episode starts at the reference's first frame (joints, and the floating base placed so the
 anchor has the reference's pose) with the physics drawn from a :class:`Randomization` (floor
-friction, link masses, servo gains and torque limits; ``SimRobot`` has no action latency), and
-plays every frame. Figures, over the frames until the end or a fall:
+friction, link masses, servo gains and torque limits; ``SimRobot`` has no action latency;
+optionally the training's pushes), and plays every frame. Figures, over the frames until the end
+or a fall:
 
 * ``joint_error_rad``: mean |q - q_ref| over the controlled joints (rad);
 * ``body_pos_error_m``: mean distance between each reference body's position in the anchor
