@@ -140,6 +140,20 @@ class TrackingConfig:
     terminations: TrackingTerminations = field(default_factory=TrackingTerminations)
     randomization: Randomization = field(default_factory=Randomization)
 
+    @classmethod
+    def from_dict(cls, raw: dict) -> TrackingConfig:
+        """The configuration from its ``dataclasses.asdict`` form (``config.json``'s ``task``)."""
+
+        def tup(d: dict) -> dict:
+            return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+        return cls(
+            **{k: v for k, v in raw.items() if k not in ("rewards", "terminations", "randomization")},
+            rewards=TrackingRewards(**tup(raw["rewards"])),
+            terminations=TrackingTerminations(**raw["terminations"]),
+            randomization=Randomization(**tup(raw["randomization"])),
+        )
+
     def __post_init__(self) -> None:
         if self.action_offset not in ("reference", "default"):
             raise ValueError(

@@ -23,11 +23,8 @@ from envs.tracking_task import (
     CONTROLLED,
     HISTORY,
     OBSERVED,
-    Randomization,
     TrackingConfig,
     TrackingReference,
-    TrackingRewards,
-    TrackingTerminations,
     actor_observation,
     joint_targets,
 )
@@ -38,23 +35,6 @@ from policies.tracking.training import CONFIG_FILE, POLICY_FILE, REFERENCE_FILE
 
 class PolicyFolderError(HandroidError):
     """Raised for a policy folder that is missing files or does not fit the reference."""
-
-
-def task_config(raw: dict) -> TrackingConfig:
-    """A :class:`TrackingConfig` from its ``asdict`` form (``config.json``'s ``task``)."""
-
-    def tup(d: dict) -> dict:
-        return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
-
-    return TrackingConfig(
-        control_hz=raw["control_hz"],
-        physics_dt=raw.get("physics_dt"),
-        action_scale=raw["action_scale"],
-        action_offset=raw["action_offset"],
-        rewards=TrackingRewards(**tup(raw["rewards"])),
-        terminations=TrackingTerminations(**raw["terminations"]),
-        randomization=Randomization(**tup(raw["randomization"])),
-    )
 
 
 def task_overrides(path: Path, base: TrackingConfig | None = None) -> TrackingConfig:
@@ -87,7 +67,7 @@ def task_overrides(path: Path, base: TrackingConfig | None = None) -> TrackingCo
 
     merge(merged, overrides, "")
     try:
-        return task_config(merged)
+        return TrackingConfig.from_dict(merged)
     except (TypeError, ValueError) as exc:
         raise PolicyFolderError(f"{path}: {exc}") from None
 
@@ -114,7 +94,7 @@ class TrackingPolicy:
                 )
         try:
             raw = json.loads((folder / CONFIG_FILE).read_text())
-            task = task_config(raw["task"])
+            task = TrackingConfig.from_dict(raw["task"])
         except (json.JSONDecodeError, KeyError, TypeError) as exc:
             raise PolicyFolderError(f"{folder / CONFIG_FILE}: field 'task': unreadable ({exc})") from None
         return cls(

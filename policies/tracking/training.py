@@ -17,9 +17,9 @@ The output folder holds, and keeps current while training runs:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
-import pickle
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -193,7 +193,7 @@ def _save_checkpoint(runner, env: TrackingEnv, path: Path, wall: float) -> None:
     state = runner.alg.save()
     state["iter"] = runner.current_learning_iteration
     state["wall_seconds"] = wall
-    state["env_rng"] = pickle.dumps(env.rng.bit_generator.state)
+    state["env_rng"] = env.rng.bit_generator.state
     with atomic_output(path, "wb") as f:
         torch.save(state, f)
 
@@ -201,8 +201,9 @@ def _save_checkpoint(runner, env: TrackingEnv, path: Path, wall: float) -> None:
 def train(
     reference_path: Path, out: Path, settings: TrainSettings, resume: bool = False, progress: bool = True
 ) -> TrainSummary:
-    """Train (or, with ``resume``, continue from ``out/checkpoints/last.pt``) a tracking policy
-    for the reference at ``reference_path``; see the module docstring for what ``out`` holds."""
+    """Train (or, with ``resume``, continue from ``out/checkpoints/last.pt`` with the task of the
+    run's ``config.json``) a tracking policy for the reference at ``reference_path``; see the
+    module docstring for what ``out`` holds."""
     from rsl_rl.runners import OnPolicyRunner
 
     out = Path(out)
@@ -211,6 +212,9 @@ def train(
         raise TrainingError(f"{last}: no checkpoint to resume from (train without --resume first)")
     if not resume and last.exists():
         raise TrainingError(f"{out}: holds a training run already; pass --resume to continue it")
+    if resume:  # the run goes on with the task it started with
+        saved = json.loads((out / CONFIG_FILE).read_text())["task"]
+        settings = dataclasses.replace(settings, task=TrackingConfig.from_dict(saved))
     reference = ReferenceMotion.load(reference_path)
     torch.manual_seed(settings.seed)
     torch.set_num_threads(max(1, os.cpu_count() or 1))
@@ -222,7 +226,7 @@ def train(
         state = torch.load(last, weights_only=False)
         runner.alg.load(state, None, strict=True)
         runner.current_learning_iteration = state["iter"]
-        env.rng.bit_generator.state = pickle.loads(state["env_rng"])
+        env.rng.bit_generator.state = state["env_rng"]
         wall0 = float(state["wall_seconds"])
         if (out / CURVE_FILE).exists():
             curve = [r for r in json.loads((out / CURVE_FILE).read_text()) if r["iteration"] <= state["iter"]]
