@@ -148,14 +148,17 @@ def _train_track(args: argparse.Namespace) -> int:
 
     from envs.tracking_task import TrackingConfig
     from policies.tracking.policy import task_overrides
-    from policies.tracking.training import TrainSettings, train
+    from policies.tracking.training import TrainSettings, saved_task, train
 
     for flag, value in (("--envs", args.envs), ("--iterations", args.iterations)):
         if value < 1:
             from handroid_data.errors import HandroidError
 
             raise HandroidError(f"{flag}: expected an integer >= 1, got {value}")
-    task = TrackingConfig() if args.task_config is None else task_overrides(args.task_config)
+    base = TrackingConfig()
+    if args.resume and (args.out / "config.json").is_file():
+        base = saved_task(args.out)  # a resumed run goes on with its task (and --task-config's changes)
+    task = base if args.task_config is None else task_overrides(args.task_config, base)
     if args.physics_dt is not None:
         task = dataclasses.replace(task, physics_dt=args.physics_dt)
     settings = TrainSettings(

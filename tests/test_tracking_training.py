@@ -58,6 +58,20 @@ def test_training_writes_a_policy_folder_and_resumes(trained, walk_path):
     assert [r["iteration"] for r in curve] == [0, 1, 2, 3]
     assert all(r["env_steps"] == (r["iteration"] + 1) * 16 * 24 for r in curve)
     assert torch.load(trained / "checkpoints" / "last.pt", weights_only=False)["iter"] == 3
+    resumed = json.loads((trained / "config.json").read_text())["resumed"]
+    assert resumed[0]["after_iteration"] == 1 and "task" not in resumed[0]  # the same task
+    # Resuming with a changed task (here: the CLI's --task-config) records the task it goes on with.
+    change = trained.parent / "narrow.json"
+    change.write_text(json.dumps({"rewards": {"body_pos": [1.0, 0.01]}}))
+    args = ["train", "track", "--reference", str(walk_path), "--out", str(trained), "--envs", "16"]
+    assert main([*args, "--iterations", "5", "--resume", "--task-config", str(change), "--no-progress"]) == 0
+    assert TrackingPolicy.load(trained).task.rewards.body_pos == (1.0, 0.01)
+    assert json.loads((trained / "config.json").read_text())["resumed"][-1]["task"]["rewards"][
+        "body_pos"
+    ] == [
+        1.0,
+        0.01,
+    ]
     with pytest.raises(TrainingError, match="holds a training run already; pass --resume"):
         train(walk_path, trained, TrainSettings(num_envs=16, iterations=5), progress=False)
 

@@ -30,7 +30,7 @@ from envs.tracking_task import (
 )
 from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion
-from policies.tracking.training import CONFIG_FILE, POLICY_FILE, REFERENCE_FILE
+from policies.tracking.training import CONFIG_FILE, POLICY_FILE, REFERENCE_FILE, saved_task
 
 
 class PolicyFolderError(HandroidError):
@@ -93,8 +93,7 @@ class TrackingPolicy:
                     "as `handroid train track` writes them)"
                 )
         try:
-            raw = json.loads((folder / CONFIG_FILE).read_text())
-            task = TrackingConfig.from_dict(raw["task"])
+            task = saved_task(folder)
         except (json.JSONDecodeError, KeyError, TypeError) as exc:
             raise PolicyFolderError(f"{folder / CONFIG_FILE}: field 'task': unreadable ({exc})") from None
         return cls(

@@ -17,7 +17,6 @@ The output folder holds, and keeps current while training runs:
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import sys
@@ -139,6 +138,13 @@ class TrainSummary:
         )
 
 
+def saved_task(out: Path) -> TrackingConfig:
+    """The task a run in ``out`` trains now: its ``config.json``'s, or the last resume's."""
+    config = json.loads((Path(out) / CONFIG_FILE).read_text())
+    tasks = [config["task"]] + [r["task"] for r in config.get("resumed", []) if "task" in r]
+    return TrackingConfig.from_dict(tasks[-1])
+
+
 def _write_json(path: Path, payload) -> None:
     with atomic_output(path, "w") as f:
         json.dump(payload, f, indent=None if isinstance(payload, list) else 1)
@@ -201,9 +207,10 @@ def _save_checkpoint(runner, env: TrackingEnv, path: Path, wall: float) -> None:
 def train(
     reference_path: Path, out: Path, settings: TrainSettings, resume: bool = False, progress: bool = True
 ) -> TrainSummary:
-    """Train (or, with ``resume``, continue from ``out/checkpoints/last.pt`` with the task of the
-    run's ``config.json``) a tracking policy for the reference at ``reference_path``; see the
-    module docstring for what ``out`` holds."""
+    """Train (or, with ``resume``, continue from ``out/checkpoints/last.pt``) a tracking policy
+    for the reference at ``reference_path``; see the module docstring for what ``out`` holds. A
+    resumed run records in ``config.json`` (``resumed``) its command and, when ``settings.task``
+    differs from the run's task, the task it continues with (``saved_task`` gives the run's)."""
     from rsl_rl.runners import OnPolicyRunner
 
     out = Path(out)
@@ -212,9 +219,6 @@ def train(
         raise TrainingError(f"{last}: no checkpoint to resume from (train without --resume first)")
     if not resume and last.exists():
         raise TrainingError(f"{out}: holds a training run already; pass --resume to continue it")
-    if resume:  # the run goes on with the task it started with
-        saved = json.loads((out / CONFIG_FILE).read_text())["task"]
-        settings = dataclasses.replace(settings, task=TrackingConfig.from_dict(saved))
     reference = ReferenceMotion.load(reference_path)
     torch.manual_seed(settings.seed)
     torch.set_num_threads(max(1, os.cpu_count() or 1))
@@ -230,6 +234,12 @@ def train(
         wall0 = float(state["wall_seconds"])
         if (out / CURVE_FILE).exists():
             curve = [r for r in json.loads((out / CURVE_FILE).read_text()) if r["iteration"] <= state["iter"]]
+        config = json.loads((out / CONFIG_FILE).read_text())
+        resumed = {"after_iteration": state["iter"], "command": " ".join(sys.argv)}
+        if settings.task != saved_task(out):
+            resumed["task"] = asdict(settings.task)  # the task from here on
+        config.setdefault("resumed", []).append(resumed)
+        _write_json(out / CONFIG_FILE, config)
     else:
         out.mkdir(parents=True, exist_ok=True)
         reference.save(out / REFERENCE_FILE)
