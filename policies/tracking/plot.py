@@ -44,6 +44,8 @@ def plot_curve(curve: list[dict], path: str | Path, title: str = "PPO") -> Path:
             ax.set_xlabel("env steps (M)")
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
+            if len(rows) < 2 or minutes[-1] <= minutes[0]:
+                continue
             top = ax.secondary_xaxis(
                 "top",
                 functions=(
