@@ -270,7 +270,7 @@ def train(
         row = {"iteration": it, "env_steps": (it + 1) * steps_per_iteration, "wall_seconds": wall}
         row.update(env.pop_statistics())
         row.update({f"loss/{k}": float(v) for k, v in loss.items()})
-        row["action_std"] = float(runner.alg.get_policy().output_std.mean())
+        row["action_std"] = float(runner.alg.get_policy().output_std.detach().mean())
         curve.append({k: float(f"{v:.5g}") if isinstance(v, float) else v for k, v in row.items()})
         if bar is not None:
             bar.update(1)
