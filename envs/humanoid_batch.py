@@ -25,18 +25,16 @@ from mujoco.batch import Batch
 
 from envs.handroid_body import TORSO
 from envs.scenes import scene_path
-from handroid_data.reference_motion import robot_root_body
+from handroid_data.reference_motion import robot_root_joint
 from handroid_data.spec import SPEC
 
 # Column indices of MuJoCo's dcmotor actuator_gainprm: resistance (ohm), kp, kd.
 _GAIN_R, _GAIN_KP, _GAIN_KD = 0, 4, 6
-FOOT_BODIES = {"left": "m3_roll_link", "right": "m4_roll_link"}
-"""The foot (sole) body of each leg: the distal link of modules III and IV."""
 
 
 def training_model() -> mujoco.MjModel:
-    """The humanoid scene with the contact sensors ``self_contact``, ``left_foot_contact`` and
-    ``right_foot_contact`` (1 when touching, else 0) added; physics unchanged."""
+    """The humanoid scene with a contact sensor ``self_contact`` (1 when two robot geoms
+    touch, else 0) added; physics unchanged."""
     spec = mujoco.MjSpec.from_file(str(scene_path("humanoid")))
     # intprm: data = found (1), reduce = none-but-count (1), num = 1 contact reported
     spec.add_sensor(
@@ -48,16 +46,6 @@ def training_model() -> mujoco.MjModel:
         refname=TORSO,
         intprm=[1, 1, 1],
     )
-    for side, body in FOOT_BODIES.items():
-        spec.add_sensor(
-            name=f"{side}_foot_contact",
-            type=mujoco.mjtSensor.mjSENS_CONTACT,
-            objtype=mujoco.mjtObj.mjOBJ_XBODY,
-            objname=body,
-            reftype=mujoco.mjtObj.mjOBJ_GEOM,
-            refname="floor",
-            intprm=[1, 1, 1],
-        )
     return spec.compile()
 
 
@@ -98,17 +86,15 @@ class HumanoidBatch:
             raise ValueError(
                 "HumanoidBatch: expected the scene's actuators to be the 27 servos in spec order"
             )
-        root = robot_root_body(m)
-        free = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == root)
+        free = robot_root_joint(m)
         self.root_qadr = int(m.jnt_qposadr[free])
         self.root_vadr = int(m.jnt_dofadr[free])
-        self.root_body = root
+        self.root_body = int(m.jnt_bodyid[free])
         self.body_ids = np.array([m.body(n).id for n in body_names], dtype=int)
         adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._imu_quat = adr["imu_torso_quat"]
         self._imu_gyro = adr["imu_torso_gyro"]
         self._self_contact = adr["self_contact"]
-        self._foot_contact = np.array([adr["left_foot_contact"], adr["right_foot_contact"]])
         b = self.batch
         self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
         self.xpos, self.xquat = b.bind("xpos"), b.bind("xquat")
@@ -186,11 +172,6 @@ class HumanoidBatch:
     def self_contact(self) -> np.ndarray:
         """(N,) 1.0 where two robot geoms touch."""
         return self.sensordata[:, self._self_contact]
-
-    @property
-    def foot_contact(self) -> np.ndarray:
-        """(N, 2) 1.0 where the left / right foot touches the floor."""
-        return self.sensordata[:, self._foot_contact]
 
     def body_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions (N, B, 3) m and orientations (N, B, 4) of the bodies named at construction."""

@@ -34,6 +34,7 @@ from envs.tracking_task import (
     joint_targets,
     latency_steps,
     privileged_observation,
+    reanchor_on,
     reward_terms,
     terminations,
     tracking_errors,
@@ -90,7 +91,7 @@ class TrackingEnv(VecEnv):
         self._log_sums: dict[str, float] = {}
         self._log_count = 0
         self._reset(np.arange(n))
-        self._obs = self._observe()
+        self._obs = self._observe(self._body_state())
 
     # --- rsl-rl VecEnv -----------------------------------------------------------------
 
@@ -113,12 +114,13 @@ class TrackingEnv(VecEnv):
         self._push()
         sim.step(previous, self.targets, self.latency)
         body = self._body_state()
-        errors = tracking_errors(ref, self.frame, body)
+        anchored = reanchor_on(ref, self.frame, body)
+        errors = tracking_errors(ref, self.frame, body, anchored)
         terms = reward_terms(
             self.task.rewards, errors, action, self.previous_action, sim.joint_pos, sim.self_contact
         )
         reward = self.dt * sum(terms.values())
-        failed = terminations(self.task.terminations, ref, self.frame, body)
+        failed = terminations(self.task.terminations, ref, self.frame, body, anchored)
         terminated = np.any(np.stack(list(failed.values())), axis=0)
         time_out = (self.frame >= ref.num_frames - 1) & ~terminated
         done = terminated | time_out
@@ -138,7 +140,8 @@ class TrackingEnv(VecEnv):
             self._stats["length"].extend((self.episode_length_buf[torch.from_numpy(ids)] * self.dt).tolist())
             self._stats["terminated"].extend(terminated[ids].astype(float).tolist())
             self._reset(ids)
-        self._obs = self._observe()
+            body = self._body_state()  # the reset robots moved
+        self._obs = self._observe(body)
         extras = {"time_outs": torch.from_numpy(time_out), "log": log}
         return (
             self._obs,
@@ -169,12 +172,11 @@ class TrackingEnv(VecEnv):
         lin, ang = self.sim.body_velocity()
         return BodyState(pos, quat, lin, ang)
 
-    def _observe(self) -> TensorDict:
+    def _observe(self, body: BodyState) -> TensorDict:
         sim, ref = self.sim, self.ref
         actor = actor_observation(
             ref, self.frame, sim.imu_quat, sim.imu_gyro, self.q_hist, self.qd_hist, self.a_hist
         )
-        body = self._body_state()
         torso = ref.body_names.index(sim.model.body(sim.root_body).name)
         tq = body.quat[:, torso]
         critic = privileged_observation(

@@ -3,7 +3,7 @@
 Everything here works on (N, ...) numpy arrays for N robots at once and on a
 :class:`TrackingReference` (the reference motion with what tracking needs precomputed). The
 batched training env (:mod:`envs.tracking_env`) and the controller that runs a trained policy
-on one ``Robot`` (:mod:`policies.tracking.controller`) call the same functions, so an
+on one ``Robot`` (:class:`policies.tracking.policy.TrackingController`) call the same functions, so an
 observation means the same thing in both.
 
 Frames: world (z up); the *anchor* is the hip link (``m7_yaw_link``). For the body terms the
@@ -54,6 +54,8 @@ CONTROLLED = np.array([_BY_ROLE[r] for r in CONTROLLED_ROLES])
 """Spec indices of the controlled joints, in :data:`CONTROLLED_ROLES` order."""
 OBSERVED = np.array([SPEC.index(n) for n in SPEC.embodiment("humanoid").active])
 """Spec indices of the humanoid's 25 active joints (what the actor sees of the joints)."""
+_LOWER = np.array([j.lower for j in SPEC.joints])
+_UPPER = np.array([j.upper for j in SPEC.joints])
 
 
 @dataclass(frozen=True)
@@ -199,11 +201,10 @@ class TrackingReference:
         """qpos (T, nq) and qvel (T, nv) of ``model`` at every frame: the reference's joints,
         the floating base placed so the anchor has the reference's pose, and the reference's
         joint and torso velocities (free-joint angular velocity in the torso frame)."""
-        from handroid_data.reference_motion import robot_root_body, start_qpos
+        from handroid_data.reference_motion import robot_root_joint, start_qpos
 
-        root = robot_root_body(model)
-        root_name = model.body(root).name
-        free = next(j for j in range(model.njnt) if model.jnt_bodyid[j] == root)
+        free = robot_root_joint(model)
+        root_name = model.body(model.jnt_bodyid[free]).name
         vadr = model.jnt_dofadr[free]
         qadr_j = np.array([model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names])
         vadr_j = np.array([model.jnt_dofadr[model.joint(n).id] for n in SPEC.joint_names])
@@ -254,10 +255,18 @@ class BodyState:
     ang_vel: np.ndarray
 
 
-def tracking_errors(ref: TrackingReference, frame: np.ndarray, body: BodyState) -> dict[str, np.ndarray]:
-    """The six squared tracking errors (N,) of the reward, in m^2, rad^2, (m/s)^2, (rad/s)^2."""
+def reanchor_on(ref: TrackingReference, frame: np.ndarray, body: BodyState):
+    """:func:`reanchor` onto the robot anchor of ``body``."""
+    return reanchor(ref, frame, body.pos[:, ref.anchor], body.quat[:, ref.anchor])
+
+
+def tracking_errors(
+    ref: TrackingReference, frame: np.ndarray, body: BodyState, anchored: tuple | None = None
+) -> dict[str, np.ndarray]:
+    """The six squared tracking errors (N,) of the reward, in m^2, rad^2, (m/s)^2, (rad/s)^2;
+    ``anchored`` is :func:`reanchor_on` of the same state when the caller has it."""
     a = ref.anchor
-    rpos, rquat, rlin, rang = reanchor(ref, frame, body.pos[:, a], body.quat[:, a])
+    rpos, rquat, rlin, rang = anchored if anchored is not None else reanchor_on(ref, frame, body)
     root_ori = quat_angle(quat_mul(quat_conj(ref.body_quat[frame, a]), body.quat[:, a]))
     body_ori = quat_angle(quat_mul(quat_conj(rquat), body.quat))
     return {
@@ -288,8 +297,7 @@ def reward_terms(
         weight, sigma = getattr(cfg, name)
         terms[name] = weight * np.exp(-errors[name] / sigma**2)
     terms["action_rate"] = cfg.action_rate * np.sum((action - previous_action) ** 2, axis=-1)
-    lower = np.array([SPEC.joints[i].lower for i in CONTROLLED])
-    upper = np.array([SPEC.joints[i].upper for i in CONTROLLED])
+    lower, upper = _LOWER[CONTROLLED], _UPPER[CONTROLLED]
     mid, half = 0.5 * (lower + upper), 0.5 * (upper - lower) * cfg.soft_limit
     q = joint_pos[:, CONTROLLED]
     excess = np.maximum(q - (mid + half), 0.0) + np.maximum((mid - half) - q, 0.0)
@@ -299,11 +307,16 @@ def reward_terms(
 
 
 def terminations(
-    cfg: TrackingTerminations, ref: TrackingReference, frame: np.ndarray, body: BodyState
+    cfg: TrackingTerminations,
+    ref: TrackingReference,
+    frame: np.ndarray,
+    body: BodyState,
+    anchored: tuple | None = None,
 ) -> dict[str, np.ndarray]:
-    """Which of the paper's failure conditions hold, each (N,) bool."""
+    """Which of the paper's failure conditions hold, each (N,) bool; ``anchored`` as in
+    :func:`tracking_errors`."""
     a = ref.anchor
-    rpos, _, _, _ = reanchor(ref, frame, body.pos[:, a], body.quat[:, a])
+    rpos = (anchored if anchored is not None else reanchor_on(ref, frame, body))[0]
     g_ref = projected_gravity(ref.body_quat[frame, a])[:, 2]
     g = projected_gravity(body.quat[:, a])[:, 2]
     m = ref.monitored
@@ -380,9 +393,7 @@ def joint_targets(
     else:
         base = np.asarray(SPEC.default_pose("humanoid"))[CONTROLLED]
     targets[:, CONTROLLED] = base + cfg.action_scale * action
-    lower = np.array([j.lower for j in SPEC.joints])
-    upper = np.array([j.upper for j in SPEC.joints])
-    return np.clip(targets, lower, upper)
+    return np.clip(targets, _LOWER, _UPPER)
 
 
 def latency_steps(latency: np.ndarray, timestep: float) -> np.ndarray:

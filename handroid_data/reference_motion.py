@@ -253,6 +253,17 @@ def robot_root_body(model) -> int:
     return body
 
 
+def robot_root_joint(model) -> int:
+    """Id of the free joint of Handroid's root body in ``model`` (its floating base)."""
+    import mujoco
+
+    root = robot_root_body(model)
+    for j in range(model.njnt):
+        if model.jnt_bodyid[j] == root and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+            return j
+    raise ReferenceMotionError("the model has no floating base (a free joint on Handroid's root body)")
+
+
 def default_body_names(model) -> tuple[str, ...]:
     """Tracked bodies of ``model`` (a humanoid scene): the body of each joint in
     :data:`REFERENCE_BODY_ROLES`, with Handroid's root body (the torso) after the hip."""
@@ -365,15 +376,7 @@ def start_qpos(model, reference: ReferenceMotion, frame: int = 0) -> np.ndarray:
     qpos = model.qpos0.copy()
     qadr = [model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names]
     qpos[qadr] = reference.joint_pos[frame]
-    root = robot_root_body(model)
-    free = [
-        j
-        for j in range(model.njnt)
-        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and model.jnt_bodyid[j] == root
-    ]
-    if not free:
-        raise ReferenceMotionError("start_qpos: the model has no floating base to place")
-    adr = model.jnt_qposadr[free[0]]
+    adr = model.jnt_qposadr[robot_root_joint(model)]
     qpos[adr : adr + 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)

@@ -29,7 +29,7 @@ from envs.humanoid_batch import nominal_physics, scaled_physics
 from envs.scenes import load_model
 from envs.sim_robot import SimRobot
 from envs.tracking_task import CONTROLLED, Randomization
-from handroid_data.reference_motion import ReferenceMotion, start_qpos
+from handroid_data.reference_motion import ReferenceMotion, robot_root_joint, start_qpos
 from handroid_data.rotations import quat_apply_inverse
 from policies.gait.playback import FALL_HEIGHT, FALL_TILT, TRAVEL_MIN
 from policies.tracking.policy import TrackingController
@@ -127,9 +127,7 @@ def run_episode(
     start_z = float(data.xpos[body_ids[a], 2])
     times, q, path, joint_err, body_err = [0.0], [state.position], [data.xpos[body_ids[a]].copy()], [], []
     fell_at = None
-    root_v = model.jnt_dofadr[
-        next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
-    ]
+    root_v = model.jnt_dofadr[robot_root_joint(model)]
     for k in range(1, reference.num_frames):
         if k / reference.fps >= next_push:
             v = randomization.push_velocity

@@ -30,7 +30,7 @@ from envs.tracking_task import (
 )
 from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion
-from policies.tracking.training import CONFIG_FILE, POLICY_FILE, REFERENCE_FILE, saved_task
+from policies.tracking.training import CONFIG_FILE, POLICY_FILE, REFERENCE_FILE, build_actor, saved_task
 
 
 class PolicyFolderError(HandroidError):
@@ -108,14 +108,9 @@ class TrackingPolicy:
 
 def _load_actor(path: Path) -> torch.nn.Module:
     """The rsl-rl actor saved in ``path`` (see :mod:`policies.tracking.training`)."""
-    from rsl_rl.utils import resolve_class
-
     try:
         saved = torch.load(path, map_location="cpu", weights_only=True)
-        actor_class, actor_cfg = resolve_class(saved["actor"])
-        dummy = TensorDict({"policy": torch.zeros(1, saved["obs_dim"])}, batch_size=[1])
-        actor = actor_class(dummy, {"actor": ["policy"]}, "actor", saved["num_actions"], **actor_cfg)
-        actor.load_state_dict(saved["state_dict"])
+        actor = build_actor(saved["actor"], saved["obs_dim"], saved["num_actions"], saved["state_dict"])
     except (KeyError, RuntimeError, TypeError, ValueError) as exc:
         raise PolicyFolderError(f"{path}: not a tracking policy's weights ({exc})") from None
     return actor.eval()

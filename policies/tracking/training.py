@@ -165,6 +165,19 @@ def _write_policy(actor, ppo: PPOSettings, out: Path) -> None:
         torch.save(payload, f)
 
 
+def build_actor(actor_cfg: dict, obs_dim: int, num_actions: int, state_dict: dict):
+    """The rsl-rl actor of ``actor_cfg`` (the runner config's ``actor`` entry) for ``obs_dim``
+    observations and ``num_actions`` actions, with ``state_dict`` loaded."""
+    from rsl_rl.utils import resolve_class
+    from tensordict import TensorDict
+
+    actor_class, cfg = resolve_class(actor_cfg)
+    dummy = TensorDict({"policy": torch.zeros(1, obs_dim)}, batch_size=[1])
+    actor = actor_class(dummy, {"actor": ["policy"]}, "actor", num_actions, **cfg)
+    actor.load_state_dict(state_dict)
+    return actor
+
+
 def export_policy(checkpoint: Path, out: Path) -> Path:
     """Write ``out/policy.pt`` from a training checkpoint (``checkpoints/last.pt`` or a
     ``model_<it>.pt``) of the run whose ``config.json`` is in ``checkpoint``'s run folder; with
@@ -172,20 +185,14 @@ def export_policy(checkpoint: Path, out: Path) -> Path:
     is a policy folder of that iteration."""
     import shutil
 
-    from rsl_rl.models import MLPModel
-    from tensordict import TensorDict
-
     run = Path(checkpoint).resolve().parent.parent
     raw = json.loads((run / CONFIG_FILE).read_text())
     ppo = PPOSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in raw["ppo"].items()})
     state = torch.load(checkpoint, map_location="cpu", weights_only=False)
-    obs_dim = int(state["actor_state_dict"]["mlp.0.weight"].shape[1])
-    cfg = dict(ppo.runner_config()["actor"])
-    cfg.pop("class_name")
-    dummy = TensorDict({"policy": torch.zeros(1, obs_dim)}, batch_size=[1])
-    num_actions = int(state["actor_state_dict"]["distribution.std_param"].shape[0])
-    actor = MLPModel(dummy, {"actor": ["policy"]}, "actor", num_actions, **cfg)
-    actor.load_state_dict(state["actor_state_dict"])
+    weights = state["actor_state_dict"]
+    obs_dim = int(weights["mlp.0.weight"].shape[1])
+    num_actions = int(weights["distribution.std_param"].shape[0])
+    actor = build_actor(ppo.runner_config()["actor"], obs_dim, num_actions, weights)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if out.resolve() != run:
