@@ -177,6 +177,9 @@ class EpisodeReader:
         where = f"{self.path}: {topic}"
         t_ns = np.array([m.log_time for m in msgs], np.int64)
         expected = tp.schema_for_topic(topic)
+        legacy = topic == tp.EVENTS and schema is not None and schema.encoding == tp.EVENT_SCHEMA_V1.encoding
+        if legacy:
+            expected = tp.EVENT_SCHEMA_V1
         if expected is not None:
             found = (schema.name, schema.encoding) if schema else ("<none>", "")
             if (
@@ -199,11 +202,17 @@ class EpisodeReader:
             )
         if expected is None:
             return _Stream(t_ns, {}, [m.data for m in msgs])
-        if topic == tp.EVENTS:
+        if legacy:
             return _Stream(
-                t_ns, {}, [self._decode_one(where, i, tp.decode_event, m.data) for i, m in enumerate(msgs)]
+                t_ns, {}, [self._decode_one(where, i, tp.decode_event_v1, m.data) for i, m in enumerate(msgs)]
             )
         decode = self._codec.decoder(schema.name, schema.data.decode("utf-8", "replace"))
+        if topic == tp.EVENTS:
+            events = [
+                self._decode_one(where, i, lambda d: tp.decode_event(decode(d)), m.data)
+                for i, m in enumerate(msgs)
+            ]
+            return _Stream(t_ns, {}, events)
         rows = [
             self._decode_one(where, i, lambda d: _FIELDS[expected.name](decode(d)), m.data)
             for i, m in enumerate(msgs)

@@ -209,7 +209,9 @@ class EpisodeWriter:
         self._put(topic, t_ns, (q, w, self._array(topic, "linear_acceleration", linear_acceleration, (3,))))
 
     def log_event(self, t: float, kind: str, **fields: Any) -> None:
-        """An episode event as JSON. Kinds and their fields: ``start``; ``end`` (optional
+        """An episode event (``handroid_msgs/msg/EpisodeEvent``, the fields as JSON).
+
+        Kinds and their fields: ``start``; ``end`` (optional
         ``success: bool``); ``success`` (``success: bool``); ``embodiment_switch``
         (``embodiment``: a spec embodiment); ``task`` (``text: str``). Extra JSON fields are kept."""
         topic = tp.EVENTS
@@ -222,12 +224,12 @@ class EpisodeWriter:
         _check_event_fields(self.part, kind, fields)
         t_ns = self._stamp(topic, t, strict=False)
         try:
-            data = tp.event_bytes(kind, t_ns, fields)
+            msg = tp.event_msg(t_ns, kind, fields)
         except (TypeError, ValueError) as e:
             raise RecordingError(
                 f"{self.part}: {topic} fields: expected JSON-serialisable values ({e})"
             ) from None
-        self._put(topic, t_ns, (data,))
+        self._put(topic, t_ns, (msg,))
 
     # --- validation helpers -------------------------------------------------------------------
 
@@ -330,5 +332,5 @@ def _imu_builder(name: str) -> Callable[..., dict[str, Any]]:
     return lambda t_ns, q, w, a: tp.imu_msg(t_ns, name, q, w, a)
 
 
-def _event_builder(t_ns: int, data: bytes) -> bytes:
-    return data
+def _event_builder(t_ns: int, msg: dict[str, Any]) -> dict[str, Any]:
+    return msg

@@ -1,9 +1,11 @@
 """Canonical topics of a Handroid MCAP episode, their message schemas, and the conversion
 between project values (numpy arrays, wxyz quaternions, float seconds) and ROS 2 messages.
 
-Every ROS topic is CDR-encoded (``message_encoding = "cdr"``) with a ``ros2msg`` schema whose
+Every topic is CDR-encoded (``message_encoding = "cdr"``) with a ``ros2msg`` schema whose
 name is the ROS 2 type name (``sensor_msgs/msg/JointState``): that spelling is what rosbag2,
-Foxglove and Rerun's MCAP importer look up. ``/episode/events`` is JSON with a ``jsonschema``.
+rosbags, Foxglove and Rerun's MCAP importer look up. ``/episode/events`` is the custom
+``handroid_msgs/msg/EpisodeEvent`` (kind, level, the fields as a JSON string); format 1 wrote it
+as JSON with a ``jsonschema`` (:data:`EVENT_SCHEMA_V1`), which the reader still takes.
 
 Quaternions are ``wxyz`` inside the project and ``xyzw`` in ROS messages: the conversion happens
 here and nowhere else. Times: MCAP log time and ``header.stamp`` are the same integer
@@ -49,7 +51,8 @@ METADATA_NAME = "handroid"
 """Name of the MCAP metadata record that describes the episode."""
 RECOVERY_METADATA_NAME = "handroid_recovery"
 """Name of the metadata record that ``handroid mcap recover`` adds to a rewritten file."""
-FORMAT_VERSION = "1"
+FORMAT_VERSION = "2"
+"""2: events as ``handroid_msgs/msg/EpisodeEvent`` (CDR); 1: events as JSON."""
 POINT_COUNT = 512
 """Points in the canonical object surface cloud."""
 KEYPOINT_COUNT = 21
@@ -146,7 +149,19 @@ OPERATOR_HAND_SCHEMA = _ros2(
     *_HDR,
     "geometry_msgs/Point",
 )
-EVENT_SCHEMA = MessageSchema(
+EVENT_SCHEMA = _ros2(
+    "handroid_msgs/msg/EpisodeEvent",
+    "# An episode event: what happened at header.stamp.\n"
+    "std_msgs/Header header\n"
+    "# start, end, success, embodiment_switch, task, engage, tracking_lost, tracking_resumed\n"
+    "string kind\n"
+    "# INFO or WARN (a failure, or teleop tracking lost): the level a log viewer shows\n"
+    "string level\n"
+    '# The event\'s fields as a UTF-8 JSON object, e.g. {"success":true}; {} when it has none\n'
+    "string payload\n",
+    *_HDR,
+)
+EVENT_SCHEMA_V1 = MessageSchema(
     name="handroid_msgs/EpisodeEvent",
     encoding="jsonschema",
     message_encoding="json",
@@ -165,6 +180,7 @@ EVENT_SCHEMA = MessageSchema(
         indent=1,
     ),
 )
+"""Format 1's events schema (JSON); read, never written."""
 
 
 def schema_for_topic(topic: str) -> MessageSchema | None:
@@ -268,9 +284,20 @@ def imu_msg(
     }
 
 
-def event_bytes(kind: str, t_ns: int, fields: dict[str, Any]) -> bytes:
-    """UTF-8 JSON object: ``{"kind": ..., "t_ns": ..., **fields}``."""
-    return json.dumps({"kind": kind, "t_ns": t_ns, **fields}, separators=(",", ":")).encode()
+def event_level(kind: str, fields: dict[str, Any]) -> str:
+    """``WARN`` for a failure (``success: false``) or lost teleop tracking, else ``INFO``."""
+    failed = kind in ("success", "end") and fields.get("success") is False
+    return "WARN" if failed or kind == "tracking_lost" else "INFO"
+
+
+def event_msg(t_ns: int, kind: str, fields: dict[str, Any]) -> dict[str, Any]:
+    """An ``EpisodeEvent``; ``fields`` must be JSON-serialisable (else ``TypeError``/``ValueError``)."""
+    return {
+        "header": _header(t_ns, ""),
+        "kind": kind,
+        "level": event_level(kind, fields),
+        "payload": json.dumps(fields, separators=(",", ":"), allow_nan=False),
+    }
 
 
 # --- ROS messages (as decoded by mcap_ros2) -> project values -------------------------------
@@ -333,7 +360,17 @@ def decode_imu(msg: SimpleNamespace) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return np.array([q.w, q.x, q.y, q.z]), np.array([w.x, w.y, w.z]), np.array([a.x, a.y, a.z])
 
 
-def decode_event(data: bytes) -> dict[str, Any]:
+def decode_event(msg: SimpleNamespace) -> dict[str, Any]:
+    """``{"kind": ..., "t_ns": header stamp, **payload fields}`` of an ``EpisodeEvent``."""
+    fields = json.loads(msg.payload)
+    if not isinstance(fields, dict) or {"kind", "t_ns"} & fields.keys():
+        raise ValueError(f"payload: expected a JSON object without 'kind' or 't_ns', found {msg.payload!r}")
+    t_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    return {"kind": str(msg.kind), "t_ns": t_ns, **fields}
+
+
+def decode_event_v1(data: bytes) -> dict[str, Any]:
+    """A format-1 event: the JSON object ``{"kind": ..., "t_ns": ..., **fields}``."""
     value = json.loads(data.decode("utf-8"))
     if not isinstance(value, dict) or not isinstance(value.get("kind"), str):
         raise ValueError(f"expected a JSON object with a string 'kind', found {value!r}")

@@ -57,6 +57,10 @@ def _cmd(t_ns: int) -> dict[str, Any]:
     return tp.joint_state_msg(t_ns, JOINT_NAMES, np.zeros(27), None, None)
 
 
+def _event_with_payload(payload: str) -> dict[str, Any]:
+    return {**tp.event_msg(0, "start", {}), "payload": payload}
+
+
 def _good(t: int) -> list[tuple[str, int, Any]]:
     return [(tp.JOINT_STATES, t, _js(t)), (tp.JOINT_COMMANDS, t, _cmd(t))]
 
@@ -121,7 +125,15 @@ CASES: dict[str, tuple[Callable[[Path], Path], str]] = {
         r"found 10 ns after 20 ns at message 1",
     ),
     "undecodable event": (
-        lambda p: _write(p, [*_good(0), (tp.EVENTS, 0, b"{not json")]),
+        lambda p: _write(p, [*_good(0), (tp.EVENTS, 0, _event_with_payload("{not json"))]),
+        r"/episode/events: message 0 cannot be decoded \(JSONDecodeError",
+    ),
+    "event payload not an object": (
+        lambda p: _write(p, [*_good(0), (tp.EVENTS, 0, _event_with_payload("[1]"))]),
+        r"/episode/events: message 0 cannot be decoded \(ValueError: payload: expected a JSON object",
+    ),
+    "undecodable format-1 event": (
+        lambda p: _write(p, [*_good(0), (tp.EVENTS, 0, b"{not json")], True, {tp.EVENTS: tp.EVENT_SCHEMA_V1}),
         r"/episode/events: message 0 cannot be decoded \(JSONDecodeError",
     ),
 }

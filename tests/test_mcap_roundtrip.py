@@ -87,6 +87,8 @@ def test_file_follows_the_documented_format(episode: tuple[Path, dict[str, Any]]
         assert schemas[tp.EE_POSE] == "geometry_msgs/msg/PoseStamped"
         assert schemas["/imu/torso"] == "sensor_msgs/msg/Imu"
         assert schemas[tp.OPERATOR_HAND] == "handroid_msgs/msg/OperatorHand"
+        assert schemas[tp.EVENTS] == "handroid_msgs/msg/EpisodeEvent"
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert meta["handroid"]["source"] == "synthetic" and meta["handroid"]["seed"] == "7"
         for _, channel, message, msg in reader.iter_decoded_messages(topics=[tp.JOINT_STATES, tp.EE_POSE]):
@@ -98,7 +100,10 @@ def test_file_follows_the_documented_format(episode: tuple[Path, dict[str, Any]]
                 o = msg.pose.orientation
                 assert [o.w, o.x, o.y, o.z] == q.tolist()
                 break
-        events = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=[tp.EVENTS])]
+        events = [
+            {"kind": e.kind, "t_ns": m.log_time, **json.loads(e.payload)}
+            for _, _, m, e in reader.iter_decoded_messages(topics=[tp.EVENTS])
+        ]
         assert events == logged["events"]
 
 
@@ -130,13 +135,14 @@ def test_cli_info(episode: tuple[Path, dict[str, Any]], capsys: pytest.CaptureFi
     assert info["duration_s"] == pytest.approx(2.0)  # events at 0 s and 2 s
 
 
-def test_rerun_mcap_importer_shows_joint_scalars_and_points(episode: tuple[Path, dict[str, Any]]) -> None:
+def test_rerun_mcap_importer_shows_joint_scalars_points_and_events(episode: tuple[Path, dict]) -> None:
     import pyarrow as pa
     import rerun.chunk as rrc
 
     path, logged = episode
     scalars: dict[str, list[list[float]]] = {}
     clouds: list[np.ndarray] = []
+    events: list[dict[str, Any]] = []
     for chunk in rrc.McapReader(path, timeline_type="duration_ns").stream():
         batch = chunk.to_record_batch()
         entity = str(chunk.entity_path)
@@ -146,10 +152,16 @@ def test_rerun_mcap_importer_shows_joint_scalars_and_points(episode: tuple[Path,
             col = batch.column("Points3D:positions")
             for row in col.to_pylist():
                 clouds.append(np.array(row, np.float32))
+        event_column = "handroid_msgs.msg.EpisodeEvent:message"  # decoded from the embedded definition
+        if entity == tp.EVENTS and event_column in batch.schema.names:
+            events += [row[0] for row in batch.column(event_column).to_pylist()]
         assert isinstance(batch, pa.RecordBatch)
     js = logged[tp.JOINT_STATES]
     for field in ("position", "velocity", "effort"):
         got = np.array(scalars[f"{tp.JOINT_STATES}/{field}"])
         np.testing.assert_array_equal(got, js[field])
+    assert [(e["kind"], json.loads(e["payload"])) for e in events] == [
+        (e["kind"], {k: v for k, v in e.items() if k not in ("kind", "t_ns")}) for e in logged["events"]
+    ]
     assert len(clouds) == len(logged[tp.OBJECT_POINTS]["t_ns"])
     np.testing.assert_array_equal(np.stack(clouds), logged[tp.OBJECT_POINTS]["points"])

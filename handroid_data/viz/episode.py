@@ -101,12 +101,7 @@ def _event_note(event: dict[str, Any], t0_ns: int) -> EventNote:
     kind = str(event.get("kind"))
     extra = {k: v for k, v in event.items() if k not in ("kind", "t_ns")}
     text = kind + (" " + " ".join(f"{k}={v}" for k, v in extra.items()) if extra else "")
-    level = (
-        "WARN"
-        if kind == "tracking_lost" or (kind in ("success", "end") and extra.get("success") is False)
-        else "INFO"
-    )
-    return EventNote((int(event["t_ns"]) - t0_ns) / 1e9, text, level)
+    return EventNote((int(event["t_ns"]) - t0_ns) / 1e9, text, tp.event_level(kind, extra))
 
 
 def load_mcap_episode(path: str | os.PathLike[str], name: str | None = None) -> VizEpisode:
