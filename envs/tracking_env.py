@@ -1,7 +1,7 @@
 """The batched reference-tracking environment, as an rsl-rl ``VecEnv``.
 
 N humanoids (:class:`envs.humanoid_batch.HumanoidBatch`) follow one reference motion at the
-control rate (50 Hz). Each step: the actions (N, 9) become servo targets
+control rate (50 Hz). Each step: the actions (N, A), one per controlled joint, become servo targets
 (:func:`envs.tracking_task.joint_targets`), the batch runs one control period in C threads
 (with each robot's action latency), and rewards, terminations and observations are computed
 as arrays over all N (:mod:`envs.tracking_task`). Episodes start at random frames of the
@@ -24,7 +24,6 @@ from tensordict import TensorDict
 
 from envs.humanoid_batch import HumanoidBatch
 from envs.tracking_task import (
-    CONTROLLED,
     HISTORY,
     OBSERVED,
     BodyState,
@@ -69,7 +68,7 @@ class TrackingEnv(VecEnv):
             num_envs, 1.0 / self.task.control_hz, nthread, self.ref.body_names, self.task.physics_dt
         )
         self.num_envs = num_envs
-        self.num_actions = len(CONTROLLED)
+        self.num_actions = len(self.task.controlled)
         self.max_episode_length = self.ref.num_frames - 1
         self.device = "cpu"
         self.dt = 1.0 / self.task.control_hz
@@ -99,7 +98,7 @@ class TrackingEnv(VecEnv):
         return self._obs
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        """Apply ``actions`` (N, 9) for one control period.
+        """Apply ``actions`` (N, A: one per controlled joint) for one control period.
 
         Returns ``(obs, rewards (N,), dones (N,), extras)``; ``extras["time_outs"]`` (N,) marks
         episodes that ended with the reference, ``extras["log"]`` the mean of every reward
@@ -117,7 +116,13 @@ class TrackingEnv(VecEnv):
         anchored = reanchor_on(ref, self.frame, body)
         errors = tracking_errors(ref, self.frame, body, anchored)
         terms = reward_terms(
-            self.task.rewards, errors, action, self.previous_action, sim.joint_pos, sim.self_contact
+            self.task.rewards,
+            errors,
+            action,
+            self.previous_action,
+            sim.joint_pos,
+            sim.self_contact,
+            self.task.controlled_joints,
         )
         reward = self.dt * sum(terms.values())
         failed = terminations(self.task.terminations, ref, self.frame, body, anchored)

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.rotations import (
     matrix_6d,
@@ -56,6 +57,10 @@ OBSERVED = np.array([SPEC.index(n) for n in SPEC.embodiment("humanoid").active])
 """Spec indices of the humanoid's 25 active joints (what the actor sees of the joints)."""
 _LOWER = np.array([j.lower for j in SPEC.joints])
 _UPPER = np.array([j.upper for j in SPEC.joints])
+
+
+class TrackingConfigError(HandroidError):
+    """A tracking task configuration with a field out of its domain."""
 
 
 @dataclass(frozen=True)
@@ -132,12 +137,15 @@ class TrackingConfig:
     ``a = 0`` the policy is open-loop playback), ``"default"`` the paper's Eq. (2),
     ``q_default + s a`` with the spec's humanoid default pose. ``physics_dt`` (s) is the
     training scene's physics step; ``None`` keeps the scene's 2 ms (``SimRobot``'s).
+    ``controlled``: the humanoid roles of the joints the policy drives (default: the paper's
+    nine, :data:`CONTROLLED_ROLES`); the others follow the reference.
     """
 
     control_hz: float = 50.0
     physics_dt: float | None = None
     action_scale: float = 0.25
     action_offset: str = "reference"
+    controlled: tuple[str, ...] = CONTROLLED_ROLES
     rewards: TrackingRewards = field(default_factory=TrackingRewards)
     terminations: TrackingTerminations = field(default_factory=TrackingTerminations)
     randomization: Randomization = field(default_factory=Randomization)
@@ -150,7 +158,7 @@ class TrackingConfig:
             return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
 
         return cls(
-            **{k: v for k, v in raw.items() if k not in ("rewards", "terminations", "randomization")},
+            **tup({k: v for k, v in raw.items() if k not in ("rewards", "terminations", "randomization")}),
             rewards=TrackingRewards(**tup(raw["rewards"])),
             terminations=TrackingTerminations(**raw["terminations"]),
             randomization=Randomization(**tup(raw["randomization"])),
@@ -158,10 +166,21 @@ class TrackingConfig:
 
     def __post_init__(self) -> None:
         if self.action_offset not in ("reference", "default"):
-            raise ValueError(
+            raise TrackingConfigError(
                 "TrackingConfig: action_offset: expected 'reference' or 'default', "
                 f"got {self.action_offset!r}"
             )
+        unknown = [r for r in self.controlled if r not in _BY_ROLE]
+        if unknown or not self.controlled or len(set(self.controlled)) != len(self.controlled):
+            raise TrackingConfigError(
+                "TrackingConfig: controlled: expected distinct humanoid joint roles "
+                f"(e.g. {', '.join(CONTROLLED_ROLES[:3])}), got {list(self.controlled)}"
+            )
+
+    @property
+    def controlled_joints(self) -> np.ndarray:
+        """Spec indices of the controlled joints, in ``controlled`` order."""
+        return np.array([_BY_ROLE[r] for r in self.controlled])
 
 
 class TrackingReference:
@@ -286,20 +305,22 @@ def reward_terms(
     previous_action: np.ndarray,
     joint_pos: np.ndarray,
     self_contact: np.ndarray,
+    controlled: np.ndarray = CONTROLLED,
 ) -> dict[str, np.ndarray]:
     """Each weighted reward term (N,) before the control-period scaling.
 
-    ``action`` / ``previous_action`` (N, 9) in action units; ``joint_pos`` (N, 27);
-    ``self_contact`` (N,) 1 where robot geoms touch.
+    ``action`` / ``previous_action`` (N, A) in action units; ``joint_pos`` (N, 27);
+    ``self_contact`` (N,) 1 where robot geoms touch; ``controlled`` (A,) the spec indices of
+    the joints the actions drive (whose limits are penalised).
     """
     terms = {}
     for name in ("root_pos", "root_ori", "body_pos", "body_ori", "body_lin_vel", "body_ang_vel"):
         weight, sigma = getattr(cfg, name)
         terms[name] = weight * np.exp(-errors[name] / sigma**2)
     terms["action_rate"] = cfg.action_rate * np.sum((action - previous_action) ** 2, axis=-1)
-    lower, upper = _LOWER[CONTROLLED], _UPPER[CONTROLLED]
+    lower, upper = _LOWER[controlled], _UPPER[controlled]
     mid, half = 0.5 * (lower + upper), 0.5 * (upper - lower) * cfg.soft_limit
-    q = joint_pos[:, CONTROLLED]
+    q = joint_pos[:, controlled]
     excess = np.maximum(q - (mid + half), 0.0) + np.maximum((mid - half) - q, 0.0)
     terms["joint_limit"] = cfg.joint_limit * np.sum(excess, axis=-1)
     terms["self_collision"] = cfg.self_collision * self_contact
@@ -340,7 +361,7 @@ def actor_observation(
     """The actor's observation (N, D): reference joint positions and velocities at ``frame``
     (the 25 active joints), torso IMU angular velocity (rad/s, sensor frame) and projected
     gravity, and the last :data:`HISTORY` joint positions (N, H, 25), joint velocities (N, H,
-    25) and actions (N, H, 9), newest first."""
+    25) and actions (N, H, A), newest first."""
     n = len(frame)
     return np.concatenate(
         [
@@ -387,12 +408,13 @@ def joint_targets(
     """The 27 servo targets (N, 27): the reference at ``frame`` for every joint, and for the
     controlled ones the action's offset (``cfg.action_offset``) from the reference or the
     default pose, clipped to the joint limits."""
+    controlled = cfg.controlled_joints
     targets = ref.joint_pos[frame].copy()
     if cfg.action_offset == "reference":
-        base = targets[:, CONTROLLED]
+        base = targets[:, controlled]
     else:
-        base = np.asarray(SPEC.default_pose("humanoid"))[CONTROLLED]
-    targets[:, CONTROLLED] = base + cfg.action_scale * action
+        base = np.asarray(SPEC.default_pose("humanoid"))[controlled]
+    targets[:, controlled] = base + cfg.action_scale * action
     return np.clip(targets, _LOWER, _UPPER)
 
 

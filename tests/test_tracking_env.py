@@ -13,7 +13,15 @@ from envs.humanoid_batch import HumanoidBatch
 from envs.scenes import load_model
 from envs.sim_robot import SimRobot
 from envs.tracking_env import TrackingEnv
-from envs.tracking_task import CONTROLLED, OBSERVED, Randomization, TrackingConfig, TrackingReference
+from envs.tracking_task import (
+    CONTROLLED,
+    CONTROLLED_ROLES,
+    HISTORY,
+    OBSERVED,
+    Randomization,
+    TrackingConfig,
+    TrackingReference,
+)
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.spec import SPEC
 from policies.gait.gait_ik import reference_from_plan
@@ -105,6 +113,17 @@ def test_vec_env_contract_and_time_outs(walk: ReferenceMotion) -> None:
     assert {"/reward/body_pos", "/termination/anchor_height", "/termination/time_out"} <= set(extras["log"])
     stats = env.pop_statistics()
     assert stats["episodes"] == 4 and stats["fall_rate"] == 0.0
+
+
+def test_more_controlled_joints_widen_the_action_and_its_history(walk: ReferenceMotion) -> None:
+    roles = (*CONTROLLED_ROLES, "left_hip_roll", "right_hip_roll")
+    env = TrackingEnv(
+        walk, 2, TrackingConfig(controlled=roles, randomization=Randomization.none()), nthread=1
+    )
+    assert env.num_actions == 11 and env.get_observations()["policy"].shape == (2, 56 + HISTORY * (50 + 11))
+    env.step(torch.full((2, 11), 0.4))
+    hip_roll = SPEC.index("m3_abd")
+    np.testing.assert_allclose(env.targets[:, hip_roll], env.ref.joint_pos[env.frame, hip_roll] + 0.1)
 
 
 def test_randomised_physics_differ_per_robot(walk: ReferenceMotion) -> None:

@@ -3,7 +3,9 @@ condition triggered on purpose, re-anchoring, observation layout and action mapp
 
 from __future__ import annotations
 
+import json
 import math
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -26,6 +28,7 @@ from envs.tracking_task import (
     terminations,
     tracking_errors,
 )
+from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotionError, reference_from_qpos
 from handroid_data.spec import SPEC
 
@@ -159,6 +162,21 @@ def test_actions_offset_the_reference_or_the_default_pose(reference: TrackingRef
     )
     with pytest.raises(ValueError, match="action_offset: expected 'reference' or 'default', got 'zero'"):
         TrackingConfig(action_offset="zero")
+
+
+def test_the_controlled_joints_are_configurable(reference: TrackingReference) -> None:
+    cfg = TrackingConfig(controlled=("left_hip_roll", "left_knee_pitch"))
+    assert cfg.controlled_joints.tolist() == [SPEC.index("m3_abd"), SPEC.index("m3_flex2")]
+    targets = joint_targets(cfg, reference, np.array([5]), np.array([[0.4, -0.4]]))
+    np.testing.assert_allclose(
+        targets[0, cfg.controlled_joints], reference.joint_pos[5, cfg.controlled_joints] + [0.1, -0.1]
+    )
+    others = np.setdiff1d(np.arange(27), cfg.controlled_joints)
+    np.testing.assert_allclose(targets[0, others], reference.joint_pos[5, others])
+    assert TrackingConfig.from_dict(json.loads(json.dumps(asdict(cfg)))) == cfg
+    for bad in (("left_hip_roll", "tail"), (), ("hip_yaw", "hip_yaw")):
+        with pytest.raises(HandroidError, match="controlled: expected distinct humanoid joint roles"):
+            TrackingConfig(controlled=bad)
 
 
 def test_references_at_a_multiple_of_the_control_rate_are_decimated(reference: TrackingReference) -> None:

@@ -20,7 +20,6 @@ from tensordict import TensorDict
 
 from envs.robot import RobotState
 from envs.tracking_task import (
-    CONTROLLED,
     HISTORY,
     OBSERVED,
     TrackingConfig,
@@ -74,8 +73,8 @@ def task_overrides(path: Path, base: TrackingConfig | None = None) -> TrackingCo
 
 @dataclass
 class TrackingPolicy:
-    """The actor (observation (1, D) float32 -> action (1, 9), the Gaussian's mean), its task
-    and its reference."""
+    """The actor (observation (1, D) float32 -> action (1, A), one per controlled joint: the
+    Gaussian's mean), its task and its reference."""
 
     actor: torch.nn.Module
     task: TrackingConfig
@@ -129,7 +128,7 @@ class TrackingController:
         self.frame = np.zeros(1, dtype=int)
         self.q_hist = np.zeros((1, HISTORY, len(OBSERVED)))
         self.qd_hist = np.zeros_like(self.q_hist)
-        self.a_hist = np.zeros((1, HISTORY, len(CONTROLLED)))
+        self.a_hist = np.zeros((1, HISTORY, len(policy.task.controlled)))
 
     def reset(self, state: RobotState, frame: int = 0) -> None:
         self.frame[:] = frame
