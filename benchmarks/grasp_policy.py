@@ -9,7 +9,9 @@
   cloud flattened into ``observation.environment_state`` (1,536-D). Medians over ``--repeats`` calls.
 * Training: steps, seconds, first / final loss of the checkpoint in ``--checkpoint`` (its
   ``config.json`` and ``loss.json``, as written by ``handroid train grasp``); the loss curve is
-  copied to ``results/grasp_policy_loss.png``.
+  copied to ``results/grasp_policy_loss.png``. A folder without the training logs (the shipped
+  ``assets/policies/grasp_diffusion`` keeps only ``config.json``, the weights and ``loss.png``)
+  gives what its ``config.json`` records, and ``skipped`` names what could not be measured.
 * Success: with ``--evaluate-trials N``, both deployment modes of ``--checkpoint`` are run on N
   held-out poses per object (:func:`policies.grasp_policy.rollout.evaluate_policy`, 2 workers)
   and written as ``results/grasp_policy_{ensemble,receding}/results.{json,md,png}``; folders
@@ -114,23 +116,43 @@ def time_chunks(fns: dict, repeats: int) -> dict[str, float]:
     return {k: round(statistics.median(v), 2) for k, v in samples.items()}
 
 
-def training_figures(folder: Path) -> dict:
-    cfg = json.loads((folder / "config.json").read_text())
-    losses = json.loads((folder / "loss.json").read_text())["loss"]
-    shutil.copyfile(folder / "loss.png", RESULTS / "grasp_policy_loss.png")
+def training_figures(folder: Path, results: Path = RESULTS) -> dict:
+    """The checkpoint's training figures from its ``config.json`` and, where present, its
+    ``loss.json`` (per-step losses) and ``loss.png`` (copied into ``results``)."""
+    config = folder / "config.json"
+    if not config.is_file():
+        raise SystemExit(f"{folder}: not a grasp checkpoint folder: config.json is missing")
+    cfg = json.loads(config.read_text())
     extra = cfg.get("extra", {})
-    return {
+    figures = {
         "checkpoint": str(folder),
         "encoder": cfg["encoder"],
         "down_dims": cfg["down_dims"],
-        "steps": len(losses),
+        "steps": extra.get("trained_steps", cfg.get("steps")),
         "batch_size": cfg["batch_size"],
         "train_seconds": extra.get("train_seconds"),
         "episodes": extra.get("episodes"),
-        "first_loss_mean50": round(statistics.fmean(losses[:50]), 4),
-        "final_loss_mean50": round(statistics.fmean(losses[-50:]), 4),
-        "loss_png": "benchmarks/results/grasp_policy_loss.png",
+        "final_loss": extra.get("final_loss"),
     }
+    skipped = []
+    if (folder / "loss.json").is_file():
+        losses = json.loads((folder / "loss.json").read_text())["loss"]
+        figures["steps"] = len(losses)
+        figures["first_loss_mean50"] = round(statistics.fmean(losses[:50]), 4)
+        figures["final_loss_mean50"] = round(statistics.fmean(losses[-50:]), 4)
+    else:
+        skipped.append("first/final loss means (no loss.json: the folder keeps no training log)")
+    if (folder / "loss.png").is_file():
+        results.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(folder / "loss.png", results / "grasp_policy_loss.png")
+        figures["loss_png"] = "benchmarks/results/grasp_policy_loss.png"
+    else:
+        skipped.append("loss curve (no loss.png)")
+    if skipped:
+        figures["skipped"] = skipped
+        for what in skipped:
+            print(f"{folder}: skipped {what}")
+    return figures
 
 
 def evaluate(checkpoint: Path, mode: str, trials: int, workers: int) -> Path:
