@@ -228,13 +228,11 @@ def convert(
 
 
 class _Builder:
-    """The dataset under construction at ``staging`` (created lazily, at its first episode)."""
+    """The dataset under construction at ``staging``: created (or copied from ``existing`` and
+    resumed) at its first episode, so lerobot is imported only once there is one to write."""
 
     def __init__(self, staging: Path, repo_id: str, fps: int, existing: Path | None) -> None:
-        from handroid_data import lerobot_compat as lc
-
-        self._lc = lc
-        self.staging, self.repo_id, self.fps = staging, repo_id, fps
+        self.staging, self.repo_id, self.fps, self.existing = staging, repo_id, fps, existing
         self.dataset: Any = None
         self.features: dict[str, dict[str, Any]] | None = None
         self.rows: list[dict[str, Any]] = []
@@ -246,20 +244,27 @@ class _Builder:
                     f"(--fps and this converter), found {info.get('fps')}, {info.get('robot_type')!r}"
                 )
             self.rows = read_sidecar(existing)
-            _stage_copy(existing, staging)
-            self.dataset = lc.resume_dataset(repo_id, staging)
-            self.features = dict(self.dataset.features)
-            if len(self.rows) != self.dataset.meta.total_episodes:
+            if len(self.rows) != info.get("total_episodes"):
                 raise ConvertError(
-                    f"{existing / SIDECAR}: expected {self.dataset.meta.total_episodes} rows (one per "
+                    f"{existing / SIDECAR}: expected {info.get('total_episodes')} rows (one per "
                     f"episode), found {len(self.rows)}"
                 )
+
+    def _open(self, features: dict[str, dict[str, Any]]) -> None:
+        from handroid_data import lerobot_compat as lc
+
+        self._lc = lc
+        if self.existing is None:
+            self.dataset = lc.create_dataset(self.repo_id, self.staging, self.fps, features, ROBOT_TYPE)
+        else:
+            _stage_copy(self.existing, self.staging)
+            self.dataset = lc.resume_dataset(self.repo_id, self.staging)
+        self.features = dict(self.dataset.features)
 
     def add(self, episode: EpisodeFrames) -> None:
         features = episode.layout.features()
         if self.dataset is None:
-            self.dataset = self._lc.create_dataset(self.repo_id, self.staging, self.fps, features, ROBOT_TYPE)
-            self.features = dict(self.dataset.features)
+            self._open(features)
         assert self.features is not None
         why = feature_mismatch(self.features, features)
         if why:

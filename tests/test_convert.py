@@ -164,6 +164,28 @@ def test_nothing_converted_writes_nothing(recordings: dict[str, Path], tmp_path:
     assert not root.exists() and list(tmp_path.iterdir()) == []
 
 
+def test_an_unreadable_file_is_reported_before_lerobot_is_imported(tmp_path: Path) -> None:
+    """A garbage file is skipped in well under a second: lerobot (about 10 s to import here) is
+    only loaded once there is an episode to write."""
+    import subprocess
+    import sys
+    import time
+
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(np.random.default_rng(0).bytes(5000))
+    probe = (
+        "import sys; from handroid_data.cli import main; "
+        f"code = main(['convert', {str(garbage)!r}, '--out', {str(tmp_path / 'ds')!r}, '--no-progress']); "
+        "print('lerobot' in sys.modules); sys.exit(code)"
+    )
+    start = time.perf_counter()
+    run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    elapsed = time.perf_counter() - start
+    assert run.returncode == 1 and "not an MCAP file" in run.stderr
+    assert run.stdout.splitlines()[-1] == "False", "lerobot was imported for a file that holds no episode"
+    assert elapsed < 5.0 and not (tmp_path / "ds").exists()
+
+
 def test_bad_arguments_are_errors_without_traceback(
     grasp_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
