@@ -6,9 +6,12 @@
     handroid gait play ref.npz --backend sim [--policy DIR] [--record EPISODE.mcap] [--json result.json]
 
 ``plan`` runs the planner (footsteps, ZMP preview control, swing feet) and the per-frame mink
-IK, writes the reference motion and prints its checks (ZMP margin, CoM error, stance slip) and
-what it demands of the servos (peak joint speed and torque against each servo's limits,
-:mod:`policies.gait.demands`), with a warning naming every joint the servos cannot follow.
+IK, prints the reference's checks (ZMP margins, CoM error, stance slip, swing error, joint
+limits; :class:`policies.gait.quality.FeasibilityLimits`) and what it demands of the servos
+(peak joint speed and torque against each servo's limits, :mod:`policies.gait.demands`), and
+writes the reference motion. A reference that fails a check, or that a servo cannot follow, is
+refused (exit status 2, nothing written) with the reasons and the feasible ranges
+(:data:`policies.gait.quality.FEASIBLE_RANGES`), unless ``--force``.
 ``play`` commands the reference's joint positions open-loop through the servo model and
 prints the distance walked, the time until a fall and the tracking errors; with ``--policy``
 a trained tracking policy (``handroid train track``) closes the loop on the same reference;
@@ -29,37 +32,46 @@ from pathlib import Path
 
 from policies.gait.playback import BACKENDS
 
+EXIT_INFEASIBLE = 2
+
+
+def _range(flag: str) -> str:
+    from policies.gait.quality import FEASIBLE_RANGES
+
+    low, high, unit = FEASIBLE_RANGES[flag.replace("-", "_")]
+    return f"{low:g} .. {high:g}" + (f" {unit}" if unit else "")
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="gait_command", metavar="ACTION", required=True)
     plan = sub.add_parser(
         "plan", help="plan a walking reference motion (.npz)", description="plan a walking reference"
     )
+    plan.add_argument("--vx", type=float, default=0.05, help=f"forward velocity ({_range('vx')})")
+    plan.add_argument("--vy", type=float, default=0.0, help=f"lateral velocity, + = left ({_range('vy')})")
     plan.add_argument(
-        "--vx",
-        type=float,
-        default=0.05,
-        help="forward velocity (m/s; inside the servo envelope: -0.05 .. 0.07)",
+        "--yaw-rate", type=float, default=0.0, help=f"turning rate, + = left ({_range('yaw-rate')})"
     )
-    plan.add_argument("--vy", type=float, default=0.0, help="lateral velocity, + = left (m/s)")
-    plan.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate, + = left (rad/s)")
     plan.add_argument("--duration", type=float, default=12.0, help="plan length incl. standing phases (s)")
-    plan.add_argument("--cycle", type=float, default=1.0, help="gait cycle T_cyc (s; 1.0 .. 1.4)")
-    plan.add_argument("--ratio", type=float, default=2.0, help="single/double-support ratio rho")
+    plan.add_argument("--cycle", type=float, default=1.0, help=f"gait cycle T_cyc ({_range('cycle')})")
     plan.add_argument(
-        "--step-height", type=float, default=0.01, help="peak swing-foot height (m; 0.005 .. 0.015)"
+        "--ratio", type=float, default=2.0, help=f"single/double-support ratio rho ({_range('ratio')})"
+    )
+    plan.add_argument(
+        "--step-height", type=float, default=0.01, help=f"peak swing-foot height ({_range('step-height')})"
     )
     plan.add_argument(
         "--crouch",
         type=float,
         default=0.02,
-        help="CoM this much lower than standing (m; 0.015 .. 0.025), unless --com-height",
+        help=f"CoM this much lower than standing ({_range('crouch')}), unless --com-height",
     )
     plan.add_argument("--com-height", type=float, default=None, help="CoM height (m); default: the model's")
     plan.add_argument("--fps", type=float, default=50.0, help="reference frame rate (1/s)")
     plan.add_argument("--footsteps", type=Path, help="JSON footstep list instead of the velocity command")
     plan.add_argument("--out", type=Path, required=True, help="reference motion to write (.npz)")
     plan.add_argument("--plot", type=Path, help="also save the ZMP plot here (.png)")
+    plan.add_argument("--force", action="store_true", help="write the reference even if it fails the checks")
     plan.set_defaults(run=_plan)
 
     play = sub.add_parser("play", help="play a reference open-loop", description="play a reference open-loop")
@@ -78,7 +90,7 @@ def _plan(args: argparse.Namespace) -> int:
     from policies.gait.gait_ik import reference_from_plan
     from policies.gait.planner import GaitParameters, plan_gait
     from policies.gait.plot import plot_zmp
-    from policies.gait.quality import plan_report
+    from policies.gait.quality import FEASIBLE_RANGES, plan_report
 
     params = GaitParameters(
         timing=GaitTiming(cycle=args.cycle, ratio=args.ratio),
@@ -94,6 +106,19 @@ def _plan(args: argparse.Namespace) -> int:
     reference, ik = reference_from_plan(model, plan, progress=True)
     elapsed = time.perf_counter() - start
     report = plan_report(plan, ik, reference, model)
+    demands = servo_demands(model, reference)
+    failures = report.failures() + demands.failures()
+    if failures and not args.force:
+        err = sys.stderr
+        print(
+            f"error: refused: the planned reference is not one the robot can walk ({report.line()})", file=err
+        )
+        for why in failures:
+            print(f"  - {why}", file=err)
+        ranges = ", ".join(f"--{k.replace('_', '-')} {_range(k)}" for k in FEASIBLE_RANGES)
+        print(f"feasible ranges (each with the others at their defaults): {ranges}", file=err)
+        print(f"nothing written to {args.out}; --force writes it anyway", file=err)
+        return EXIT_INFEASIBLE
     reference.save(args.out)
     timing = params.timing
     print(
@@ -109,15 +134,9 @@ def _plan(args: argparse.Namespace) -> int:
         plot_zmp(plan, args.plot, title=f"Handroid ZMP gait: {what}", ik_com=ik.com)
         print(f"plot: {args.plot}")
     print(f"wrote {args.out}: {report.line()} ({elapsed:.1f} s)")
-    demands = servo_demands(model, reference)
     print(f"servo demands: {demands.line()}")
-    over = demands.over(1.0)
-    if over:
-        print(
-            f"warning: the servos cannot follow {', '.join(over)} (speed or torque beyond the servo "
-            "model's limit): slow the gait (--cycle, --vx), lower --step-height or crouch more (--crouch)",
-            file=sys.stderr,
-        )
+    for why in failures:  # only with --force
+        print(f"warning: written with --force although {why}", file=sys.stderr)
     return 0
 
 

@@ -119,11 +119,20 @@ def test_cli_plan_and_play(tmp_path, capsys):
     assert set(json.loads(js.read_text())) >= {"distance", "time_to_fall", "joint_rms", "body_pos_rms"}
 
 
-def test_cli_warns_about_a_gait_the_servos_cannot_follow(tmp_path, capsys):
+def test_cli_refuses_a_gait_the_robot_cannot_walk_unless_forced(tmp_path, capsys):
+    out = tmp_path / "r.npz"
     brisk = ["--cycle", "0.72", "--step-height", "0.02", "--crouch", "0", "--duration", "2.4"]
-    assert main(["gait", "plan", *brisk, "--out", str(tmp_path / "r.npz")]) == 0
+    assert main(["gait", "plan", *brisk, "--out", str(out)]) == 2 and not out.exists()
     err = capsys.readouterr().err
-    assert "warning: the servos cannot follow" in err and "m3_flex2" in err and "--cycle" in err
+    assert "error: refused" in err and "the servos cannot follow" in err and "m3_flex2" in err
+    assert "feasible ranges" in err and "--cycle 0.8 .. 2 s" in err and "--force" in err
+    # 5 m/s for a 0.33 m robot: the pendulum cannot keep the ZMP under the feet, the IK cannot follow.
+    assert main(["gait", "plan", "--vx", "5", "--duration", "4", "--out", str(out)]) == 2 and not out.exists()
+    err = capsys.readouterr().err
+    assert "the pendulum's ZMP leaves the support polygon: ZMP margin -155" in err
+    assert "the IK cannot follow the planned CoM" in err and "a stance foot slides" in err
+    assert main(["gait", "plan", *brisk, "--out", str(out), "--force"]) == 0 and out.exists()
+    assert "warning: written with --force although the servos cannot follow" in capsys.readouterr().err
 
 
 def test_cli_reports_bad_input_without_traceback(tmp_path, capsys):

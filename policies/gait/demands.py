@@ -63,6 +63,17 @@ class ServoDemands:
         bad = (self.speed_ratio > fraction) | (self.torque_ratio > fraction)
         return [SPEC.joint_names[i] for i in np.flatnonzero(bad)]
 
+    def failures(self) -> list[str]:
+        """A sentence naming the joints the servos cannot follow, or nothing (as
+        :meth:`policies.gait.quality.PlanReport.failures`)."""
+        over = self.over(1.0)
+        if not over:
+            return []
+        return [
+            f"the servos cannot follow {', '.join(over)} (speed or torque beyond the servo model's "
+            f"limit; {self.line()})"
+        ]
+
 
 def servo_demands(model: mujoco.MjModel, reference: ReferenceMotion) -> ServoDemands:
     """The servo demands of ``reference`` on the humanoid scene ``model`` (module docstring)."""

@@ -19,6 +19,21 @@ from handroid_data.spec import SPEC
 from policies.gait.gait_ik import IKTrajectory
 from policies.gait.planner import GaitPlan
 
+FEASIBLE_RANGES: dict[str, tuple[float, float, str]] = {
+    "vx": (-0.07, 0.07, "m/s"),
+    "vy": (-0.03, 0.03, "m/s"),
+    "yaw_rate": (-0.6, 0.6, "rad/s"),
+    "cycle": (0.8, 2.0, "s"),
+    "ratio": (1.0, 4.0, ""),
+    "step_height": (0.003, 0.015, "m"),
+    "crouch": (0.01, 0.04, "m"),
+}
+"""Per gait parameter (``handroid gait plan``'s flags): the range in which the plan passes
+every check (:meth:`PlanReport.failures`) and the servos can follow it
+(:meth:`policies.gait.demands.ServoDemands.failures`), with the other parameters at their
+defaults; measured by ``benchmarks/gait_ranges.py``. They interact: a longer cycle at the same
+speed takes longer steps, so a walk with several parameters near their ends may still fail."""
+
 
 @dataclass(frozen=True)
 class PlanReport:
@@ -52,6 +67,58 @@ class PlanReport:
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
+
+    def line(self) -> str:
+        return (
+            f"{self.frames} frames ({self.duration:.2f} s), anchor travels {self.distance:.3f} m; "
+            f"ZMP margin {self.zmp_margin * 1e3:.1f} mm (desired {self.desired_zmp_margin * 1e3:.1f} mm, "
+            f"whole-body {self.multibody_zmp_margin * 1e3:.1f} mm), "
+            f"CoM error {self.com_error * 1e3:.2f} mm, stance slip {self.stance_slip * 1e3:.2f} mm, "
+            f"swing error {self.swing_error * 1e3:.2f} mm, joint-limit excess {self.limit_violation:.1e}"
+        )
+
+    def failures(self, limits: FeasibilityLimits | None = None) -> list[str]:
+        """Each check this reference fails against ``limits`` (default: :class:`FeasibilityLimits`),
+        as a sentence with the measured value and the bound; empty for a feasible reference."""
+        lim = limits or FeasibilityLimits()
+        at_least, at_most = True, False
+        checks = (  # what goes wrong, the figure, its value and bound (m), the bound's side
+            ("the pendulum's ZMP leaves the support polygon", "ZMP margin",
+             self.zmp_margin, lim.zmp_margin, at_least),
+            ("the whole-body motion's ZMP leaves the support polygon", "whole-body ZMP margin",
+             self.multibody_zmp_margin, lim.zmp_margin, at_least),
+            ("the IK cannot follow the planned CoM", "CoM error", self.com_error, lim.com_error, at_most),
+            ("a stance foot slides", "stance slip", self.stance_slip, lim.stance_slip, at_most),
+            ("a swing foot misses its path", "swing error", self.swing_error, lim.swing_error, at_most),
+        )  # fmt: skip
+        failed = [
+            f"{why}: {name} {value * 1e3:.2f} mm (expected {'>=' if low else '<='} {bound * 1e3:.2f} mm)"
+            for why, name, value, bound, low in checks
+            if (value < bound if low else value > bound)
+        ]
+        if self.limit_violation > lim.limit_violation:
+            failed.append(
+                f"a joint leaves its range: joint-limit excess {self.limit_violation:.2e} "
+                f"(expected <= {lim.limit_violation:.0e})"
+            )
+        return failed
+
+
+@dataclass(frozen=True)
+class FeasibilityLimits:
+    """What a reference must meet to be one the robot can walk (m; joint-limit excess in rad or m).
+
+    Both ZMPs (the pendulum's and the whole-body motion's) inside the support polygon; the
+    IK's CoM within ``com_error`` of the plan; no stance foot sliding more than ``stance_slip``;
+    swing feet within ``swing_error`` of their path; joints inside their ranges. The default gait
+    has 10.8 / 11.2 mm ZMP margins, 0.64 mm CoM error, 0.01 mm slip, 1.3 mm swing error.
+    """
+
+    zmp_margin: float = 0.0
+    com_error: float = 0.002
+    stance_slip: float = 0.001
+    swing_error: float = 0.005
+    limit_violation: float = 1e-6
 
     def line(self) -> str:
         return (
