@@ -40,6 +40,11 @@ class ObjectPlacement:
         return np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
 
 
+def task_text(key: str) -> str:
+    """The task instruction of a grasp episode with object ``key`` (recorded in its metadata)."""
+    return f"grasp the {get_object(key).name.lower()} and lift it"
+
+
 def placement(key: str, stage: str, seed: int, trial: int) -> ObjectPlacement:
     """The object pose of trial ``trial`` of ``stage`` ("collect" or "eval") under ``seed``.
 

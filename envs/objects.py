@@ -185,6 +185,12 @@ def get_object(key: str) -> GraspObject:
 
 
 @cache
+def object_keys(text: str | None) -> list[str]:
+    """Comma-separated object keys (``None`` or empty: all ten, in table order), each checked
+    against the object table (:func:`get_object` names the known ones when one is not)."""
+    return [get_object(k.strip()).key for k in text.split(",")] if text else list(OBJECTS)
+
+
 def _surface(key: str) -> trimesh.Trimesh:
     parts = [p.mesh() for p in OBJECTS[key].parts]
     mesh = parts[0] if len(parts) == 1 else trimesh.boolean.union(parts, engine="manifold")

@@ -53,11 +53,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _eval(args: argparse.Namespace) -> int:
+    from envs.objects import object_keys
     from policies.grasp_eval import evaluate
     from policies.grasp_policy.deployment import Deployment
-    from recorders.collect_cli import object_list
 
-    objects = object_list(args.objects)
+    objects = object_keys(args.objects)
     if args.policy == "scripted":
         runs = [(None, args.out)]
     else:

@@ -7,14 +7,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from envs.objects import OBJECTS
-
-
-def object_list(text: str | None) -> list[str]:
-    """Comma-separated object keys (default: all ten), validated against the object table."""
-    from envs.objects import get_object
-
-    return [get_object(k.strip()).key for k in text.split(",")] if text else list(OBJECTS)
+from envs.objects import OBJECTS, object_keys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,7 +27,7 @@ def _collect(args: argparse.Namespace) -> int:
     from handroid_data.convert import convert
     from recorders.grasp_demos import run_trials
 
-    keys = object_list(args.objects)
+    keys = object_keys(args.objects)
     episodes = args.out / "episodes"
     episodes.mkdir(parents=True, exist_ok=True)
     jobs = [(k, "collect", args.seed, t, str(episodes)) for k in keys for t in range(args.per_object)]

@@ -22,6 +22,7 @@ from envs.grasp_task import (
     place_object,
     placement,
     task_model,
+    task_text,
 )
 from envs.objects import get_object
 from envs.sim_robot import SimRobot
@@ -40,10 +41,6 @@ class TrialResult:
     success: bool
     max_lift: float  # m above rest
     path: str | None = None  # the recorded episode, if any
-
-
-def task_text(key: str) -> str:
-    return f"grasp the {get_object(key).name.lower()} and lift it"
 
 
 def run_scripted_grasp(where: ObjectPlacement, trial: int, seed: int, writer=None) -> tuple[bool, float]:

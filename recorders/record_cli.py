@@ -37,7 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _teleop(args: argparse.Namespace) -> int:
     from envs.sim_robot import SimRobot
     from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
-    from recorders.operator_frame import SourceError, open_source
+    from recorders.operator_frame import SourceError
+    from recorders.operator_sources import open_source
     from recorders.retargeting import Retargeter
     from recorders.teleop import TeleopLoop
     from recorders.wrist_mapping import WristMapper

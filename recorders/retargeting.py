@@ -41,8 +41,9 @@ import numpy as np
 
 from envs.handroid_body import TIP_SITES, TORSO_HALF
 from envs.scenes import hand_kinematics_model
+from handroid_data.hand_keypoints import FINGERTIPS, WRIST
 from handroid_data.spec import SPEC
-from recorders.operator_frame import FINGERTIPS, WRIST, OperatorFrame, canonical_hand_frame
+from recorders.operator_frame import OperatorFrame, canonical_hand_frame
 
 DIGITS = ("I", "II", "III", "IV", "V")  # thumb, index, middle, ring, little
 ROBOT_WRIST = np.array([0.0, 0.0, TORSO_HALF[2]])  # m, torso frame

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from recorders.human_hand import HandPose, hand_keypoints
-from recorders.operator_frame import HandSource, OperatorFrame
+from recorders.operator_frame import HandSource, OperatorFrame, SourceError
 
 # Palm facing down, fingers pointing forward (+x): canonical hand axes in the operator world.
 PALM_DOWN = np.column_stack([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
@@ -70,8 +70,6 @@ class SyntheticOperator(HandSource):
     ):
         if isinstance(script, str):
             if script not in SCRIPTS:
-                from recorders.operator_frame import SourceError
-
                 raise SourceError(f"synthetic:{script}: unknown script; expected one of {sorted(SCRIPTS)}")
             script = SCRIPTS[script]
         self.script, self.rate, self.duration, self.noise, self.side = script, rate, duration, noise, side

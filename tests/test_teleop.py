@@ -13,7 +13,8 @@ from handroid_data.spec import SPEC
 from recorders.avp_protocol import FakeVisionPro, hand_from_message, make_update
 from recorders.avp_source import AvpSource
 from recorders.human_hand import HandPose, hand_keypoints
-from recorders.operator_frame import SourceError, open_source
+from recorders.operator_frame import SourceError
+from recorders.operator_sources import open_source
 from recorders.replay_source import ReplaySource
 from recorders.retargeting import Retargeter
 from recorders.synthetic_source import PALM_DOWN

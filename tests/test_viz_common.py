@@ -189,8 +189,32 @@ def test_scene_choice_and_body_meshes() -> None:
     assert "world" in meshes  # the floor
 
 
+def test_viewer_reads_the_models_envs_loads() -> None:
+    """The viewer reads the shipped MJCF itself (no ``envs``): the same model ``envs`` loads,
+    whose flange weld holds the mount transform ``envs`` builds it with."""
+    from envs.scenes import MOUNT_POS, MOUNT_QUAT, SCENES, load_model
+    from handroid_data.viz.episode import VizError
+    from handroid_data.viz.kinematics import MOUNT_WELD, load_scene_model
+
+    for scene in SCENES:
+        mine, theirs = load_scene_model(scene), load_model(scene)
+        assert [mine.body(b).name for b in range(mine.nbody)] == [
+            theirs.body(b).name for b in range(theirs.nbody)
+        ]
+        np.testing.assert_array_equal(mine.body_pos, theirs.body_pos)
+        np.testing.assert_array_equal(mine.key("home").qpos, theirs.key("home").qpos)
+    arm = load_scene_model("hand_on_arm")
+    mount = arm.eq_data[arm.equality(MOUNT_WELD).id]
+    np.testing.assert_allclose(mount[3:6], MOUNT_POS, atol=1e-12)
+    np.testing.assert_allclose(mount[6:10], MOUNT_QUAT, atol=1e-12)
+    assert load_scene_model("hand_fixed") is not load_scene_model("hand_fixed")  # fresh copies
+    with pytest.raises(VizError, match=r"scene 'kitchen': expected its MJCF at .*kitchen\.xml, not found"):
+        load_scene_model("kitchen")
+
+
 def test_importing_viz_pulls_in_no_other_package() -> None:
-    """DESIGN §2: ``handroid_data`` imports ``envs`` / ``recorders`` only inside functions."""
+    """DESIGN §2: ``handroid_data`` never imports ``envs`` / ``recorders`` / ``policies``
+    (``tests/test_import_layers.py`` checks every import; this checks what importing does)."""
     import subprocess
     import sys
 

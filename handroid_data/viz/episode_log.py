@@ -15,10 +15,11 @@ from functools import cache
 import numpy as np
 import rerun as rr
 
+from handroid_data.hand_keypoints import FINGER_CHAINS, WRIST
 from handroid_data.viz import layout as lay
 from handroid_data.viz.episode import EventNote, OperatorSeries, PoseSeries, VizEpisode
 from handroid_data.viz.geometry import BodyMesh, body_meshes
-from handroid_data.viz.kinematics import BodyPoses, RobotKinematics, scene_for
+from handroid_data.viz.kinematics import BodyPoses, RobotKinematics, load_scene_model, scene_for
 
 OPERATOR_OFFSET = np.array([0.0, -0.4, 0.0])
 """Where the operator's hand is drawn (m, world): its first valid wrist sample sits this far
@@ -35,10 +36,7 @@ MEASURED_COLOR, COMMAND_COLOR = (31, 119, 180, 255), (255, 127, 14, 255)
 
 def skeleton_strips() -> np.ndarray:
     """``(5, 5)`` keypoint indices of the hand skeleton: per finger, the wrist then its four
-    MANO keypoints, base to tip. ``recorders`` owns the keypoint order; it is imported here, not
-    at module level (DESIGN §2: ``handroid_data`` never imports it when it is imported)."""
-    from recorders.operator_frame import FINGER_CHAINS, WRIST
-
+    MANO keypoints, base to tip (:mod:`handroid_data.hand_keypoints`)."""
     return np.array([[WRIST, *chain] for chain in FINGER_CHAINS])
 
 
@@ -71,8 +69,6 @@ def resample(t_from: np.ndarray, values: np.ndarray, t_to: np.ndarray) -> np.nda
 def _scene_meshes(scene: str) -> tuple[BodyMesh, ...]:
     """Meshes of a scene's own model, made once per process (an evaluation folder has many
     episodes of the same scene)."""
-    from handroid_data.viz.kinematics import load_scene_model
-
     return tuple(body_meshes(load_scene_model(scene)))
 
 

@@ -4,19 +4,27 @@ The scene follows the episode: embodiment ``humanoid`` -> ``humanoid``; ``hand``
 joints -> ``hand_on_arm``; ``hand`` without -> ``hand_fixed``. Recorded joints are written to
 the model's ``qpos`` by joint name (spec order -> ``jnt_qposadr``), everything else stays at the
 scene's ``home`` keyframe. Handroid's torso hangs on a free joint (``handroid_root``) in two
-scenes: on the arm it is placed at the flange pose times the fixed mount transform
-(``MOUNT_POS`` / ``MOUNT_QUAT``, what the flange weld holds it to); in the humanoid, whose
-recordings carry no base pose, it stays at its home pose. Poses are in the world frame (z up;
-on the arm, world = arm base = the recordings' ``base`` frame): positions m, quaternions wxyz.
+scenes: on the arm it is placed at the flange pose times the fixed mount transform (the
+relative pose of the model's ``flange_weld`` equality, what the weld holds it to); in the
+humanoid, whose recordings carry no base pose, it stays at its home pose. Poses are in the
+world frame (z up; on the arm, world = arm base = the recordings' ``base`` frame): positions m,
+quaternions wxyz.
+
+The models are the scene MJCF files that ``envs`` builds from the spec and ships in
+``assets/mjcf`` (``envs.scenes.export_scenes``); they are read here with mujoco alone, so the
+viewer needs nothing from ``envs`` (DESIGN §2).
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
+from functools import cache
 
 import mujoco
 import numpy as np
 
+import assets
 from handroid_data.arm_spec import ARM_JOINT_NAMES
 from handroid_data.rotations import quat_mul
 from handroid_data.spec import JOINT_NAMES
@@ -24,6 +32,8 @@ from handroid_data.viz.episode import VizError
 
 ROOT_JOINT = "handroid_root"
 FLANGE_BODY = "fr3_flange"
+MOUNT_WELD = "flange_weld"
+"""The weld equality that holds the torso on the flange; its relative pose is the mount."""
 
 
 def scene_for(embodiment: str, has_arm: bool) -> str:
@@ -35,12 +45,22 @@ def scene_for(embodiment: str, has_arm: bool) -> str:
     raise VizError(f"embodiment: expected 'hand' or 'humanoid', got {embodiment!r}")
 
 
-def load_scene_model(scene: str) -> mujoco.MjModel:
-    """The scene's model. ``envs`` is imported here, not at module level: DESIGN §2 lets
-    ``handroid_data`` use mujoco for FK but never import ``envs`` when it is imported."""
-    from envs.scenes import load_model
+@cache
+def _load_scene_file(scene: str) -> mujoco.MjModel:
+    path = assets.path("mjcf", f"{scene}.xml")
+    if not path.is_file():
+        raise VizError(f"scene {scene!r}: expected its MJCF at {path}, not found")
+    return mujoco.MjModel.from_xml_path(str(path))
 
-    return load_model(scene)
+
+def load_scene_model(scene: str) -> mujoco.MjModel:
+    """A fresh model of ``scene`` ("humanoid", "hand_on_arm" or "hand_fixed"), read from the
+    shipped MJCF once per process.
+
+    Raises:
+        VizError: no MJCF of that name in ``assets/mjcf``.
+    """
+    return copy.copy(_load_scene_file(scene))
 
 
 @dataclass(frozen=True)
@@ -91,9 +111,10 @@ class RobotKinematics:
 
     def _mount_torso(self, q: np.ndarray) -> None:
         """Set the free joint so the torso sits at flange pose * mount transform."""
-        from envs.scenes import MOUNT_POS, MOUNT_QUAT  # lazily, as in load_scene_model
-
         m, d = self.model, mujoco.MjData(self.model)
+        # Weld data: anchor (3), relative position (3, m), relative quaternion (4, wxyz), torque scale.
+        mount = m.eq_data[m.equality(MOUNT_WELD).id]
+        mount_pos, mount_quat = mount[3:6].copy(), mount[6:10].copy()
         flange = m.body(FLANGE_BODY).id
         pos, rot = np.empty((len(q), 3)), np.empty((len(q), 3, 3))
         quat = np.empty((len(q), 4))
@@ -103,8 +124,8 @@ class RobotKinematics:
             pos[k], rot[k], quat[k] = d.xpos[flange], d.xmat[flange].reshape(3, 3), d.xquat[flange]
         assert self._root_adr is not None
         a = self._root_adr
-        q[:, a : a + 3] = pos + rot @ np.asarray(MOUNT_POS)
-        q[:, a + 3 : a + 7] = quat_mul(quat, np.asarray(MOUNT_QUAT))
+        q[:, a : a + 3] = pos + rot @ mount_pos
+        q[:, a + 3 : a + 7] = quat_mul(quat, mount_quat)
 
     def body_poses(self, joints: np.ndarray, arm: np.ndarray | None = None) -> BodyPoses:
         """World poses of all bodies for each frame of ``joints`` (and ``arm``)."""

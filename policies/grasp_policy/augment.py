@@ -27,7 +27,7 @@ from typing import Any
 
 import torch
 
-from policies.grasp_policy.model import ANCHOR, CLOUD, FLANGE_ACTION, FLANGE_STATE
+from policies.grasp_policy.batch_keys import ANCHOR, CLOUD, FLANGE_ACTION, FLANGE_STATE
 from policies.grasp_policy.normalizer import ACTION, STATE
 
 JOINT1 = 0  # fr3_joint1's index in the state / action layout (arm 7 then Handroid 27)

@@ -17,16 +17,13 @@ from torch import nn
 
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
+from policies.grasp_policy.augment import turn_about_base, turn_flange
+from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, CLOUD, FLANGE_ACTION, FLANGE_STATE, TASK
 from policies.grasp_policy.config import GraspConfigError, GraspPolicyConfig
 from policies.grasp_policy.diffusion import GraspDiffusion
 from policies.grasp_policy.flange_space import ARM_DOF
 from policies.grasp_policy.normalizer import ACTION, STATE, MinMaxNormalizer
 
-CLOUD = "observation.point_cloud"
-FLANGE_STATE, FLANGE_ACTION = "observation.flange", "action.flange"  # derived: flange_space
-CLOCK = "observation.clock"  # derived: frame_index capped at clock_frames (GraspPolicyConfig)
-ANCHOR = "observation.anchor"  # derived: the cloud centre at the episode's first frame (flange_frame)
-TASK = "task_index"
 CONFIG_FILE, WEIGHTS_FILE = "config.json", "model.safetensors"
 
 
@@ -54,8 +51,6 @@ class GraspPolicyModel(nn.Module):
     def radial(self, batch: dict[str, Any]) -> dict[str, Any]:
         """``batch`` in the radial frame (``radial_frame``; the batch itself without it): every
         window turned about the base z axis by minus its anchor's bearing."""
-        from policies.grasp_policy.augment import turn_about_base  # augment reads this module's keys
-
         angle = self.bearing(batch.get(ANCHOR))
         return batch if angle is None else turn_about_base(batch, -angle)
 
@@ -162,8 +157,6 @@ class GraspPolicyModel(nn.Module):
         cloud = cloud.float()
         bearing = self.bearing(anchor)
         if bearing is not None:
-            from policies.grasp_policy.augment import turn_about_base, turn_flange
-
             window = {STATE: states, CLOUD: cloud[:, None], FLANGE_STATE: flange, ANCHOR: anchor}
             window = turn_about_base(window, -bearing)
             states, cloud, flange, anchor = (window[k] for k in (STATE, CLOUD, FLANGE_STATE, ANCHOR))

@@ -79,8 +79,8 @@ def _run(job: tuple[str, str, int, int, float, str | None]) -> tuple[str, int, b
     if out_dir is None:
         success, lift = rollout_policy(controller, key, stage, seed, trial, max_seconds)
         return key, trial, success, lift
+    from envs.grasp_task import task_text
     from handroid_data.episode_writer import EpisodeMetadata
-    from recorders.grasp_demos import task_text
 
     path = Path(out_dir) / f"{key}_{trial:03d}.mcap"
     meta = EpisodeMetadata(embodiment="hand", task=task_text(key), object=key, source="policy", seed=seed)

@@ -27,17 +27,10 @@ from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.window_loader import WindowDataset, collate_windows
 from policies.grasp_policy.augment import random_turn, resample_cloud, turn_about_base
+from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, CLOUD, FLANGE_ACTION, FLANGE_STATE
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
-from policies.grasp_policy.model import (
-    ANCHOR,
-    CLOCK,
-    CLOUD,
-    CONFIG_FILE,
-    FLANGE_ACTION,
-    FLANGE_STATE,
-    GraspPolicyModel,
-)
+from policies.grasp_policy.model import CONFIG_FILE, GraspPolicyModel
 from policies.grasp_policy.normalizer import ACTION, STATE, widened_stats
 
 STATE_FILE = "training_state.pt"
