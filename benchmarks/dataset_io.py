@@ -64,18 +64,34 @@ def write_recordings(folder: Path, episodes: int, frames: int) -> list[Path]:
 
 
 def bench_convert(paths: list[Path], root: Path) -> dict[str, Any]:
+    """The conversion's rate, and its split: decode (``EpisodeReader``: MCAP scan and CDR),
+    resample (the rest of ``read_episode``: the grid), write (the rest of ``convert``: lerobot's
+    writer), from two extra passes over the same files before the conversion."""
     from handroid_data.convert import convert
+    from handroid_data.episode_frames import read_episode
+    from handroid_data.episode_reader import EpisodeReader
 
+    t0 = time.perf_counter()
+    for p in paths:
+        EpisodeReader(p)
+    decode = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for p in paths:
+        read_episode(p, FPS, 100.0, None)
+    read = time.perf_counter() - t0
     t0 = time.perf_counter()
     report = convert(paths, root, fps=FPS, progress=False)
     seconds = time.perf_counter() - t0
     assert report.episodes == len(paths) and not report.skipped, report.skipped
+    split = {"decode": decode, "resample": max(read - decode, 0.0), "write": max(seconds - read, 0.0)}
     return {
         "episodes": report.episodes,
         "frames": report.frames,
         "seconds": seconds,
         "frames_per_s": report.frames / seconds,
         "mean_episode_s": seconds / report.episodes,
+        "split_s": {k: round(v, 3) for k, v in split.items()},
+        "split_ms_per_frame": {k: round(1000 * v / report.frames, 4) for k, v in split.items()},
     }
 
 
@@ -214,6 +230,8 @@ def main() -> None:
         f"lerobot add_frame loop {base['frames_per_s']:.0f} frames/s ({base['frames']} frames): "
         f"{result['convert_vs_add_frame_loop']:.2f}x"
     )
+    split = ", ".join(f"{k} {v:.3f}" for k, v in conv["split_ms_per_frame"].items())
+    print(f"convert split, ms per frame: {split}")
     print(
         f"windows (n_obs 2, horizon 16): WindowDataset {loader['median_samples_per_s']:.0f} samples/s "
         f"(batch {args.batch_size}, median of {args.epochs} epochs; single items "

@@ -24,6 +24,7 @@ from handroid_data import topics as tp
 from handroid_data.arm_spec import ARM_JOINT_NAMES
 from handroid_data.episode_metadata import EpisodeMetadata
 from handroid_data.errors import RecordingError
+from handroid_data.joint_state_batch import joint_states
 from handroid_data.mcap_scan import ChannelRecord, LossReport, RawMessage, resolve_recording, scan_mcap
 from handroid_data.ros2_codec import Ros2Codec
 from handroid_data.spec import JOINT_NAMES
@@ -213,10 +214,12 @@ class EpisodeReader:
                 for i, m in enumerate(msgs)
             ]
             return _Stream(t_ns, {}, events)
-        rows = [
-            self._decode_one(where, i, lambda d: _FIELDS[expected.name](decode(d)), m.data)
-            for i, m in enumerate(msgs)
-        ]
+        rows = _joint_state_rows(msgs, decode) if expected is tp.JOINT_STATE else None
+        if rows is None:
+            rows = [
+                self._decode_one(where, i, lambda d: _FIELDS[expected.name](decode(d)), m.data)
+                for i, m in enumerate(msgs)
+            ]
         fields = self._stack(where, topic, rows, t_ns)
         return _Stream(t_ns, fields)
 
@@ -268,6 +271,25 @@ class EpisodeReader:
         if "frame_id" in rows[0]:
             out["frame_id"] = np.array([r["frame_id"] for r in rows], dtype=str)
         return out
+
+
+def _joint_state_rows(msgs: list[RawMessage], decode: Any) -> list[dict[str, Any]] | None:
+    """The rows of a joint-state topic from one batch decode (:mod:`handroid_data.joint_state_batch`),
+    checked against the generic decoder on the first message; ``None``: decode one by one."""
+    batch = joint_states([m.data for m in msgs])
+    if batch is None:
+        return None
+    names, p, v, e = batch
+    try:
+        reference = _joint_fields(decode(msgs[0].data))
+    except Exception:  # noqa: BLE001 - the one-by-one path reports it with the message index
+        return None
+    first = {"name": names, "position": p[0], "velocity": v[0], "effort": e[0]}
+    if names != reference["name"] or any(
+        not np.array_equal(first[k], reference[k]) for k in ("position", "velocity", "effort")
+    ):
+        return None
+    return [{"name": names, "position": p[i], "velocity": v[i], "effort": e[i]} for i in range(len(msgs))]
 
 
 def _joint_fields(msg: Any) -> dict[str, Any]:
