@@ -20,7 +20,7 @@ Angles are in radians, prismatic positions in metres, torques in N*m, forces in 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from functools import cached_property
 from typing import Any
@@ -164,6 +164,8 @@ class Joint:
     upper: float
     roles: dict[str, str]
     default: dict[str, float]
+    servo_id: int = 0  # Dynamixel ID on the bus (the joint number)
+    servo_direction: int = 1  # +1: the servo's positive turn is the joint's positive direction
 
     @property
     def actuator_model(self) -> ActuatorModel:
@@ -194,6 +196,7 @@ class Joint:
             "upper": self.upper,
             "default": dict(self.default),
             "role": dict(self.roles),
+            "servo": {"id": self.servo_id, "direction": self.servo_direction},
             "drive": {
                 "kp": d.kp,
                 "kd": d.kd,
@@ -370,6 +373,17 @@ def _slide(number: int, of_module: str, hand_role: str, hum_role: str) -> Joint:
     )
 
 
+def _servo_direction(joint: Joint) -> int:
+    """Nominal mounting sign of a joint's servo (a calibration file may flip it).
+
+    The right-side modules (IV, V) are the left ones (III, II) mirrored through the sagittal
+    plane; a mirror keeps the sense of turns about y (the flexions) and reverses turns about x
+    and z (abduction / roll, twist / yaw), so those servos turn against the joint.
+    """
+    about_x_or_z = joint.name.endswith(("_abd", "_twist", "_roll"))
+    return -1 if joint.module in ("IV", "V") and about_x_or_z else 1
+
+
 def _build() -> RobotSpec:
     joints = [
         *_digit(1, "I", "thumb", "head", "", (-0.9, 0.9)),
@@ -392,6 +406,7 @@ def _build() -> RobotSpec:
         ),
     ]
     assert [j.number for j in joints] == list(range(1, 28))
+    joints = [replace(j, servo_id=j.number, servo_direction=_servo_direction(j)) for j in joints]
     names = [j.name for j in joints]
     hand_held = {"m6_slide_ii", "m6_slide_v", "m7_yaw", "m3_twist", "m3_roll", "m4_twist", "m4_roll"}
     hum_held = {"m6_slide_ii", "m6_slide_v"}
