@@ -28,6 +28,9 @@ from envs.scenes import scene_path
 from handroid_data.reference_motion import robot_root_joint
 from handroid_data.spec import SPEC
 
+OBSERVED = np.array([SPEC.index(n) for n in SPEC.embodiment("humanoid").active])
+"""Spec indices of the humanoid's 25 active joints (what an actor sees of the joints)."""
+
 # Column indices of MuJoCo's dcmotor actuator_gainprm: resistance (ohm), kp, kd.
 _GAIN_R, _GAIN_KP, _GAIN_KD = 0, 4, 6
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from envs.humanoid_batch import OBSERVED
+from envs.randomization import Randomization
 from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.rotations import (
@@ -53,8 +55,6 @@ HISTORY = 5
 _BY_ROLE = {j.roles["humanoid"]: SPEC.index(j.name) for j in SPEC.joints}
 CONTROLLED = np.array([_BY_ROLE[r] for r in CONTROLLED_ROLES])
 """Spec indices of the controlled joints, in :data:`CONTROLLED_ROLES` order."""
-OBSERVED = np.array([SPEC.index(n) for n in SPEC.embodiment("humanoid").active])
-"""Spec indices of the humanoid's 25 active joints (what the actor sees of the joints)."""
 _LOWER = np.array([j.lower for j in SPEC.joints])
 _UPPER = np.array([j.upper for j in SPEC.joints])
 
@@ -95,37 +95,6 @@ class TrackingTerminations:
     anchor_height: float = 0.04
     gravity_z: float = 0.5
     end_effector_height: float = 0.08
-
-
-@dataclass(frozen=True)
-class Randomization:
-    """Domain randomisation, drawn per episode (pushes during it).
-
-    Ranges are (low, high) of uniform draws: floor sliding friction; per-link mass scale;
-    per-servo gain and torque-limit scales; action latency, s (quantised to the 2 ms
-    physics step); a push every ``push_interval`` s that adds up to ``push_velocity`` m/s to
-    the torso's horizontal velocity.
-    """
-
-    friction: tuple[float, float] = (0.5, 1.25)
-    mass_scale: tuple[float, float] = (0.9, 1.1)
-    gain_scale: tuple[float, float] = (0.85, 1.15)
-    torque_scale: tuple[float, float] = (0.85, 1.1)
-    latency: tuple[float, float] = (0.0, 0.02)
-    push_interval: tuple[float, float] = (1.0, 3.0)
-    push_velocity: float = 0.15
-
-    @staticmethod
-    def none() -> Randomization:
-        """Nominal physics, no latency, no pushes."""
-        return Randomization(
-            friction=(1.0, 1.0),
-            mass_scale=(1.0, 1.0),
-            gain_scale=(1.0, 1.0),
-            torque_scale=(1.0, 1.0),
-            latency=(0.0, 0.0),
-            push_velocity=0.0,
-        )
 
 
 @dataclass(frozen=True)
@@ -416,8 +385,3 @@ def joint_targets(
         base = np.asarray(SPEC.default_pose("humanoid"))[controlled]
     targets[:, controlled] = base + cfg.action_scale * action
     return np.clip(targets, _LOWER, _UPPER)
-
-
-def latency_steps(latency: np.ndarray, timestep: float) -> np.ndarray:
-    """Latencies (s) as whole physics steps."""
-    return np.rint(np.asarray(latency) / timestep).astype(int)

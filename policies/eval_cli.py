@@ -83,7 +83,7 @@ def _eval(args: argparse.Namespace) -> int:
 def _eval_track(args: argparse.Namespace) -> int:
     import torch
 
-    from envs.tracking_task import Randomization
+    from envs.randomization import Randomization
     from policies.tracking_eval import evaluate_tracking, results_table
 
     torch.set_num_threads(1)  # one robot, a small MLP: threads only contend

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from envs.tracking_task import CONTROLLED, Randomization
+from envs.randomization import Randomization
+from envs.tracking_task import CONTROLLED
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion

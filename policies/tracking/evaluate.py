@@ -26,9 +26,10 @@ import mujoco
 import numpy as np
 
 from envs.humanoid_batch import nominal_physics, scaled_physics
+from envs.randomization import Randomization
 from envs.scenes import load_model
 from envs.sim_robot import SimRobot
-from envs.tracking_task import CONTROLLED, Randomization
+from envs.tracking_task import CONTROLLED
 from handroid_data.reference_motion import ReferenceMotion, robot_root_joint, start_qpos
 from handroid_data.rotations import quat_apply_inverse
 from policies.gait.playback import FALL_HEIGHT, FALL_TILT, TRAVEL_MIN

@@ -1,0 +1,48 @@
+"""Domain randomisation of the batched humanoid envs: what is drawn per episode, and how.
+
+Every humanoid RL task (reference tracking, velocity control) draws the same physics per
+episode (floor friction, link masses, servo gains and torque limits), the same action latency
+and the same pushes; the task configurations hold a :class:`Randomization`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Domain randomisation, drawn per episode (pushes during it).
+
+    Ranges are (low, high) of uniform draws: floor sliding friction; per-link mass scale;
+    per-servo gain and torque-limit scales; action latency, s (quantised to the 2 ms
+    physics step); a push every ``push_interval`` s that adds up to ``push_velocity`` m/s to
+    the torso's horizontal velocity.
+    """
+
+    friction: tuple[float, float] = (0.5, 1.25)
+    mass_scale: tuple[float, float] = (0.9, 1.1)
+    gain_scale: tuple[float, float] = (0.85, 1.15)
+    torque_scale: tuple[float, float] = (0.85, 1.1)
+    latency: tuple[float, float] = (0.0, 0.02)
+    push_interval: tuple[float, float] = (1.0, 3.0)
+    push_velocity: float = 0.15
+
+    @staticmethod
+    def none() -> Randomization:
+        """Nominal physics, no latency, no pushes."""
+        return Randomization(
+            friction=(1.0, 1.0),
+            mass_scale=(1.0, 1.0),
+            gain_scale=(1.0, 1.0),
+            torque_scale=(1.0, 1.0),
+            latency=(0.0, 0.0),
+            push_velocity=0.0,
+        )
+
+
+def latency_steps(latency: np.ndarray, timestep: float) -> np.ndarray:
+    """Latencies (s) as whole physics steps."""
+    return np.rint(np.asarray(latency) / timestep).astype(int)
