@@ -35,7 +35,8 @@ from envs.scenes import load_model
 from envs.tracking_env import TrackingEnv
 from policies.gait.gait_ik import reference_from_plan
 from policies.gait.planner import plan_gait
-from policies.tracking.training import PPOSettings, TrainSettings, train
+from policies.rl_training import PPOSettings, TrainSettings
+from policies.tracking.training import train
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

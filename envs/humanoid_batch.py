@@ -1,8 +1,9 @@
 """N humanoid simulations stepped together on MuJoCo's thread pool (``mujoco.batch.Batch``).
 
 The model is the ``humanoid`` scene of :func:`envs.scenes.load_model` (same bodies, geoms,
-servos, time step and solver) plus three contact sensors that change no physics: robot-robot
-contacts (self-collision) and each foot's contact with the floor. One control period runs
+servos, time step and solver) plus sensors that change no physics: robot-robot contacts
+(self-collision), each foot's contact with the floor (count and net force) and the robot's
+centre-of-mass velocity. One control period runs
 ``mj_step`` ``substeps`` times inside C threads (no Python per physics step, no Python loop
 over simulations) and then computes the position and velocity stages, so every bound array
 (body poses, velocities, sensors) describes the state at the end of the period, as
@@ -35,9 +36,15 @@ OBSERVED = np.array([SPEC.index(n) for n in SPEC.embodiment("humanoid").active])
 _GAIN_R, _GAIN_KP, _GAIN_KD = 0, 4, 6
 
 
+FEET: tuple[str, str] = ("m3_roll_link", "m4_roll_link")
+"""Left and right foot bodies (the distal links of modules III and IV)."""
+
+
 def training_model() -> mujoco.MjModel:
-    """The humanoid scene with a contact sensor ``self_contact`` (1 when two robot geoms
-    touch, else 0) added; physics unchanged."""
+    """The humanoid scene with sensors added, physics unchanged: ``self_contact`` (1 when two
+    robot geoms touch, else 0), ``left_foot`` / ``right_foot`` (the number of the foot's
+    contacts with the floor and their net force on the foot, world frame, N) and ``com_vel``
+    (the robot's centre-of-mass velocity, world frame, m/s)."""
     spec = mujoco.MjSpec.from_file(str(scene_path("humanoid")))
     # intprm: data = found (1), reduce = none-but-count (1), num = 1 contact reported
     spec.add_sensor(
@@ -48,6 +55,23 @@ def training_model() -> mujoco.MjModel:
         reftype=mujoco.mjtObj.mjOBJ_XBODY,
         refname=TORSO,
         intprm=[1, 1, 1],
+    )
+    for side, body in zip(("left_foot", "right_foot"), FEET, strict=True):
+        # intprm: data = found + force (1 | 2), reduce = net force (3), one result
+        spec.add_sensor(
+            name=side,
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_XBODY,
+            objname=body,
+            reftype=mujoco.mjtObj.mjOBJ_GEOM,
+            refname="floor",
+            intprm=[3, 3, 1],
+        )
+    spec.add_sensor(
+        name="com_vel",
+        type=mujoco.mjtSensor.mjSENS_SUBTREELINVEL,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        objname=TORSO,
     )
     return spec.compile()
 
@@ -98,6 +122,8 @@ class HumanoidBatch:
         self._imu_quat = adr["imu_torso_quat"]
         self._imu_gyro = adr["imu_torso_gyro"]
         self._self_contact = adr["self_contact"]
+        self._feet = np.array([adr["left_foot"], adr["right_foot"]])
+        self._com_vel = adr["com_vel"]
         b = self.batch
         self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
         self.xpos, self.xquat = b.bind("xpos"), b.bind("xquat")
@@ -175,6 +201,22 @@ class HumanoidBatch:
     def self_contact(self) -> np.ndarray:
         """(N,) 1.0 where two robot geoms touch."""
         return self.sensordata[:, self._self_contact]
+
+    @property
+    def foot_contacts(self) -> np.ndarray:
+        """(N, 2) number of floor contacts of the left / right foot."""
+        return self.sensordata[:, self._feet]
+
+    @property
+    def foot_forces(self) -> np.ndarray:
+        """(N, 2, 3) net contact force of the floor on the left / right foot, world frame, N
+        (MuJoCo's contact sensor: the force on the reference object, hence the sign flip)."""
+        return -self.sensordata[:, self._feet[:, None] + np.arange(1, 4)]
+
+    @property
+    def com_velocity(self) -> np.ndarray:
+        """(N, 3) the robot's centre-of-mass velocity, world frame, m/s."""
+        return self.sensordata[:, self._com_vel : self._com_vel + 3]
 
     def body_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions (N, B, 3) m and orientations (N, B, 4) of the bodies named at construction."""

@@ -20,6 +20,7 @@ lengths and fall rate.
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -35,11 +36,12 @@ class HumanoidVecEnv(VecEnv):
     """The shared mechanics (module docstring); a task subclasses it and fills the hooks.
 
     Args:
+        task: The task's configuration dataclass; read here: ``control_hz`` (1/s),
+            ``physics_dt`` (s; ``None``: the scene's 2 ms, as on ``SimRobot``) and
+            ``randomization`` (what is drawn per episode). rsl-rl reads its ``asdict`` as
+            ``cfg``.
         num_envs: N.
         num_actions: A, the action width.
-        control_hz: Control rate, 1/s.
-        physics_dt: Physics step, s (``None``: the scene's 2 ms, as on ``SimRobot``).
-        randomization: What is drawn per episode.
         max_episode_length: Steps after which an episode times out.
         body_names: Bodies the batch reads poses and velocities of.
         history: Steps of joint and action history kept (newest first).
@@ -49,24 +51,24 @@ class HumanoidVecEnv(VecEnv):
 
     def __init__(
         self,
+        task: Any,
         num_envs: int,
         num_actions: int,
-        control_hz: float,
-        physics_dt: float | None,
-        randomization: Randomization,
         max_episode_length: int,
         body_names: tuple[str, ...] = (),
         history: int = 1,
         seed: int = 0,
         nthread: int = 0,
     ) -> None:
-        self.sim = HumanoidBatch(num_envs, 1.0 / control_hz, nthread, tuple(body_names), physics_dt)
+        self.task = task
+        self.cfg = asdict(task)
+        self.sim = HumanoidBatch(num_envs, 1.0 / task.control_hz, nthread, tuple(body_names), task.physics_dt)
         self.num_envs = num_envs
         self.num_actions = num_actions
         self.max_episode_length = max_episode_length
         self.device = "cpu"
-        self.dt = 1.0 / control_hz
-        self.randomization = randomization
+        self.dt = 1.0 / task.control_hz
+        self.randomization: Randomization = task.randomization
         self.rng = np.random.default_rng(seed)
         self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
         n, nj = num_envs, len(OBSERVED)

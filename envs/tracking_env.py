@@ -14,8 +14,6 @@ privileged state (:func:`envs.tracking_task.privileged_observation`).
 
 from __future__ import annotations
 
-from dataclasses import asdict
-
 import numpy as np
 import torch
 from tensordict import TensorDict
@@ -57,15 +55,12 @@ class TrackingEnv(HumanoidVecEnv):
         seed: int = 0,
         nthread: int = 0,
     ) -> None:
-        self.task = cfg or TrackingConfig()
-        self.cfg = asdict(self.task)
-        self.ref = TrackingReference(reference, self.task.control_hz)
+        task = cfg or TrackingConfig()
+        self.ref = TrackingReference(reference, task.control_hz)
         super().__init__(
+            task,
             num_envs,
-            len(self.task.controlled),
-            self.task.control_hz,
-            self.task.physics_dt,
-            self.task.randomization,
+            len(task.controlled),
             self.ref.num_frames - 1,
             self.ref.body_names,
             HISTORY,

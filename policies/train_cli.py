@@ -102,6 +102,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(run=_train_track)
 
+    v = sub.add_parser("velocity", help="RL (PPO) velocity-command policy, in the batched env")
+    v.add_argument(
+        "--out", type=Path, required=True, help="output folder: policy, checkpoints, config, curve"
+    )
+    v.add_argument("--envs", type=int, default=256, help="simulated robots stepped together")
+    v.add_argument(
+        "--iterations", type=int, default=3000, help="PPO iterations (24 steps of every robot each)"
+    )
+    v.add_argument(
+        "--no-actor-imu",
+        action="store_true",
+        help="the actor does not see the torso IMU (gyro, projected gravity); the paper's actor",
+    )
+    v.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--no-progress", action="store_true", help="no progress bar")
+    v.set_defaults(run=_train_velocity)
+
 
 def _train(args: argparse.Namespace) -> int:
     from handroid_data.errors import HandroidError
@@ -147,14 +165,11 @@ def _train_track(args: argparse.Namespace) -> int:
     import dataclasses
 
     from envs.tracking_task import TrackingConfig
+    from policies.rl_training import TrainSettings
     from policies.tracking.policy import task_overrides
-    from policies.tracking.training import TrainSettings, saved_task, train
+    from policies.tracking.training import saved_task, train
 
-    for flag, value in (("--envs", args.envs), ("--iterations", args.iterations)):
-        if value < 1:
-            from handroid_data.errors import HandroidError
-
-            raise HandroidError(f"{flag}: expected an integer >= 1, got {value}")
+    _check_sizes(args)
     base = TrackingConfig()
     if args.resume and (args.out / "config.json").is_file():
         base = saved_task(args.out)  # a resumed run goes on with its task (and --task-config's changes)
@@ -168,5 +183,29 @@ def _train_track(args: argparse.Namespace) -> int:
         task=task,
     )
     summary = train(args.reference, args.out, settings, resume=args.resume, progress=not args.no_progress)
+    print(summary.line())
+    return 0
+
+
+def _check_sizes(args: argparse.Namespace) -> None:
+    from handroid_data.errors import HandroidError
+
+    for flag, value in (("--envs", args.envs), ("--iterations", args.iterations)):
+        if value < 1:
+            raise HandroidError(f"{flag}: expected an integer >= 1, got {value}")
+
+
+def _train_velocity(args: argparse.Namespace) -> int:
+    from envs.velocity_task import VelocityConfig
+    from policies.rl_training import TrainSettings
+    from policies.velocity.training import saved_task, train
+
+    _check_sizes(args)
+    if args.resume and (args.out / "config.json").is_file():
+        task = saved_task(args.out)
+    else:
+        task = VelocityConfig(actor_imu=not args.no_actor_imu)
+    settings = TrainSettings(num_envs=args.envs, iterations=args.iterations, seed=args.seed, task=task)
+    summary = train(args.out, settings, resume=args.resume, progress=not args.no_progress)
     print(summary.line())
     return 0

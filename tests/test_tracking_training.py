@@ -14,8 +14,9 @@ from handroid_data.cli import main
 from handroid_data.reference_motion import ReferenceMotion
 from policies.gait.gait_ik import reference_from_plan
 from policies.gait.planner import plan_gait
+from policies.rl_training import TrainingError, TrainSettings
 from policies.tracking.policy import PolicyFolderError, TrackingController, TrackingPolicy
-from policies.tracking.training import TrainingError, TrainSettings, train
+from policies.tracking.training import train
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +82,7 @@ def test_saved_policy_matches_the_checkpoint_actor(trained):
     from rsl_rl.runners import OnPolicyRunner
 
     from envs.tracking_env import TrackingEnv
-    from policies.tracking.training import PPOSettings
+    from policies.rl_training import PPOSettings
 
     policy = TrackingPolicy.load(trained)
     env = TrackingEnv(policy.motion, 4, policy.task, seed=9, nthread=1)

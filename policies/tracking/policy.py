@@ -29,7 +29,8 @@ from envs.tracking_task import (
 )
 from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion
-from policies.tracking.training import CONFIG_FILE, POLICY_FILE, REFERENCE_FILE, build_actor, saved_task
+from policies.rl_training import CONFIG_FILE, POLICY_FILE, build_actor
+from policies.tracking.training import REFERENCE_FILE, saved_task
 
 
 class PolicyFolderError(HandroidError):

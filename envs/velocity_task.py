@@ -1,0 +1,224 @@
+"""The paper's reference-free velocity task as configuration and pure array functions.
+
+A command (planar CoM velocity ``vx``, ``vy`` in the torso's heading frame, m/s, and yaw rate
+``wz``, rad/s) is drawn per robot and redrawn every few seconds, zero (standing still) with a
+given probability. The policy drives the same nine lower-body joints as the tracking policy
+with the paper's Eq. (2): ``q_cmd = q_default + s a`` (``s`` = 0.25 rad); every other joint
+holds the spec's humanoid default pose.
+
+Reward (each term times the control period; Isaac Lab's convention): the paper's tracking
+kernels ``w exp(-|v_xy - v_cmd|^2 / sigma_v^2)`` and ``w exp(-(wz - wz_cmd)^2 / sigma_w^2)``
+(w = 2, sigma_v = 0.16 m/s, sigma_w = 0.50 rad/s) plus the regularisers it lists: upright
+torso, nominal posture, torso angular velocity about x and y and vertical velocity, joint
+limits, action rate, foot air time, swing-foot clearance, foot slip, soft landing, and
+self-collision. A rollout ends at the time limit or when the torso tilts beyond 70 deg.
+
+Frames: world z up. The *heading frame* is the torso's yaw: velocities are turned into it.
+All functions take (N, ...) numpy arrays for N robots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from envs.randomization import Randomization
+from envs.tracking_task import CONTROLLED
+from handroid_data.errors import HandroidError
+from handroid_data.rotations import quat_apply_inverse, yaw_quat
+from handroid_data.spec import SPEC
+
+DEFAULT_POSE = np.asarray(SPEC.default_pose("humanoid"), dtype=float)
+"""The spec's humanoid default pose (27,), rad / m: the posture reference and the action offset."""
+_LOWER = np.array([j.lower for j in SPEC.joints])
+_UPPER = np.array([j.upper for j in SPEC.joints])
+
+
+class VelocityConfigError(HandroidError):
+    """A velocity task configuration with a field out of its domain."""
+
+
+@dataclass(frozen=True)
+class VelocityCommands:
+    """How commands are drawn: uniform in each range (m/s, m/s, rad/s), zero with probability
+    ``standing``, redrawn after a uniform ``interval`` (s)."""
+
+    vx: tuple[float, float] = (-0.1, 0.3)
+    vy: tuple[float, float] = (-0.1, 0.1)
+    yaw_rate: tuple[float, float] = (-0.5, 0.5)
+    standing: float = 0.1
+    interval: tuple[float, float] = (4.0, 8.0)
+
+
+@dataclass(frozen=True)
+class VelocityRewards:
+    """Weights (and, for the two tracking kernels, widths) of the reward terms.
+
+    ``lin_vel`` / ``yaw_rate``: (weight, sigma) of the paper's kernels (m/s, rad/s). Penalties
+    (per unit of): ``upright`` |projected gravity xy|^2; ``posture`` sum of squared deviations
+    of the controlled joints from the default pose (rad^2); ``ang_vel_xy`` (rad/s)^2;
+    ``lin_vel_z`` (m/s)^2; ``joint_limit`` rad beyond ``soft_limit`` of each controlled joint's
+    range; ``action_rate`` squared action change. ``air_time``: per foot at touchdown, the
+    flight time minus ``air_time_target`` s (only while a motion is commanded). ``clearance``:
+    squared error to ``swing_height`` m of a foot moving faster than 5 cm/s horizontally, times
+    that speed. ``foot_slip``: squared horizontal speed of a foot in contact. ``landing``: the
+    part of a foot's contact force above the robot's weight, squared, in weights.
+    """
+
+    lin_vel: tuple[float, float] = (2.0, 0.16)
+    yaw_rate: tuple[float, float] = (2.0, 0.50)
+    upright: float = -2.0
+    posture: float = -0.5
+    ang_vel_xy: float = -0.05
+    lin_vel_z: float = -2.0
+    joint_limit: float = -10.0
+    action_rate: float = -0.05
+    air_time: float = 2.0
+    air_time_target: float = 0.15
+    clearance: float = -50.0
+    swing_height: float = 0.015
+    foot_slip: float = -1.0
+    landing: float = -0.5
+    self_collision: float = -1.0
+    soft_limit: float = 0.95
+
+
+@dataclass(frozen=True)
+class VelocityConfig:
+    """The velocity task: control rate, physics step (``None``: the scene's 2 ms), action scale
+    (the paper's 0.25 rad), episode length (s), tilt termination (deg), whether the actor sees
+    the torso IMU (gyro, projected gravity), commands, reward and randomisation."""
+
+    control_hz: float = 50.0
+    physics_dt: float | None = None
+    action_scale: float = 0.25
+    episode_s: float = 20.0
+    max_tilt_deg: float = 70.0
+    actor_imu: bool = True
+    commands: VelocityCommands = field(default_factory=VelocityCommands)
+    rewards: VelocityRewards = field(default_factory=VelocityRewards)
+    randomization: Randomization = field(default_factory=Randomization)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.max_tilt_deg < 180.0:
+            raise VelocityConfigError(
+                f"VelocityConfig: max_tilt_deg: expected 0 < value < 180, got {self.max_tilt_deg}"
+            )
+        if self.episode_s * self.control_hz < 2:
+            raise VelocityConfigError(
+                f"VelocityConfig: episode_s: expected at least two control periods, got {self.episode_s}"
+            )
+
+    @classmethod
+    def from_dict(cls, raw: dict) -> VelocityConfig:
+        """The configuration from its ``dataclasses.asdict`` form (``config.json``'s ``task``)."""
+
+        def tup(d: dict) -> dict:
+            return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+        nested = {"commands": VelocityCommands, "rewards": VelocityRewards, "randomization": Randomization}
+        return cls(
+            **{k: v for k, v in raw.items() if k not in nested},
+            **{k: c(**tup(raw[k])) for k, c in nested.items() if k in raw},
+        )
+
+
+def sample_commands(rng: np.random.Generator, cfg: VelocityCommands, n: int) -> np.ndarray:
+    """``n`` commands (n, 3): vx, vy (m/s), yaw rate (rad/s); a fraction ``standing`` zero."""
+    cmd = np.stack(
+        [rng.uniform(*cfg.vx, size=n), rng.uniform(*cfg.vy, size=n), rng.uniform(*cfg.yaw_rate, size=n)],
+        axis=-1,
+    )
+    cmd[rng.random(n) < cfg.standing] = 0.0
+    return cmd
+
+
+def heading_velocity(torso_quat: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """World velocities (N, 3) turned into each torso's heading (yaw) frame."""
+    return quat_apply_inverse(yaw_quat(torso_quat), velocity)
+
+
+def tilt(gravity: np.ndarray) -> np.ndarray:
+    """The torso's tilt from upright (N,), rad, from its projected gravity (N, 3)."""
+    return np.arccos(np.clip(-gravity[:, 2], -1.0, 1.0))
+
+
+def joint_targets(cfg: VelocityConfig, action: np.ndarray) -> np.ndarray:
+    """The 27 servo targets (N, 27): the default pose, the controlled joints offset by
+    ``action_scale * action``, clipped to the joint limits."""
+    targets = np.broadcast_to(DEFAULT_POSE, (len(action), 27)).copy()
+    targets[:, CONTROLLED] += cfg.action_scale * action
+    return np.clip(targets, _LOWER, _UPPER)
+
+
+@dataclass
+class FeetState:
+    """Per foot (N, 2): in contact, normal contact force (N), height above its standing
+    height (m), horizontal speed (m/s), and the flight time so far (s)."""
+
+    contact: np.ndarray
+    force: np.ndarray
+    height: np.ndarray
+    speed: np.ndarray
+    air_time: np.ndarray
+
+
+def reward_terms(
+    cfg: VelocityRewards,
+    command: np.ndarray,
+    velocity: np.ndarray,
+    yaw_rate: np.ndarray,
+    gravity: np.ndarray,
+    ang_vel: np.ndarray,
+    joint_pos: np.ndarray,
+    action: np.ndarray,
+    previous_action: np.ndarray,
+    feet: FeetState,
+    touchdown: np.ndarray,
+    landed_air_time: np.ndarray,
+    weight: float,
+    self_contact: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Each weighted reward term (N,) before the control-period scaling (module docstring).
+
+    Args:
+        command: (N, 3) vx, vy (m/s, heading frame), yaw rate (rad/s).
+        velocity: (N, 3) CoM velocity in the heading frame, m/s.
+        yaw_rate: (N,) torso yaw rate, rad/s.
+        gravity: (N, 3) projected gravity in the torso frame.
+        ang_vel: (N, 3) torso angular velocity in the torso frame, rad/s.
+        joint_pos: (N, 27) joint positions.
+        action, previous_action: (N, 9) in action units.
+        feet: the feet after the step; ``touchdown`` (N, 2) bool where a foot landed in it,
+            after ``landed_air_time`` (N, 2) s in the air.
+        weight: the robot's weight, N.
+        self_contact: (N,) 1 where robot geoms touch.
+    """
+    w_v, s_v = cfg.lin_vel
+    w_w, s_w = cfg.yaw_rate
+    moving = np.linalg.norm(command, axis=-1) > 1e-6
+    q = joint_pos[:, CONTROLLED]
+    lower, upper = _LOWER[CONTROLLED], _UPPER[CONTROLLED]
+    mid, half = 0.5 * (lower + upper), 0.5 * (upper - lower) * cfg.soft_limit
+    excess = np.maximum(q - (mid + half), 0.0) + np.maximum((mid - half) - q, 0.0)
+    swinging = feet.speed > 0.05
+    clearance = np.where(swinging, (feet.height - cfg.swing_height) ** 2 * feet.speed, 0.0)
+    overload = np.maximum(feet.force - weight, 0.0) / weight
+    return {
+        "lin_vel": w_v * np.exp(-np.sum((velocity[:, :2] - command[:, :2]) ** 2, axis=-1) / s_v**2),
+        "yaw_rate": w_w * np.exp(-((yaw_rate - command[:, 2]) ** 2) / s_w**2),
+        "upright": cfg.upright * np.sum(gravity[:, :2] ** 2, axis=-1),
+        "posture": cfg.posture * np.sum((q - DEFAULT_POSE[CONTROLLED]) ** 2, axis=-1),
+        "ang_vel_xy": cfg.ang_vel_xy * np.sum(ang_vel[:, :2] ** 2, axis=-1),
+        "lin_vel_z": cfg.lin_vel_z * velocity[:, 2] ** 2,
+        "joint_limit": cfg.joint_limit * np.sum(excess, axis=-1),
+        "action_rate": cfg.action_rate * np.sum((action - previous_action) ** 2, axis=-1),
+        "air_time": cfg.air_time
+        * moving
+        * np.sum(np.where(touchdown, landed_air_time - cfg.air_time_target, 0.0), axis=-1),
+        "clearance": cfg.clearance * np.sum(clearance, axis=-1),
+        "foot_slip": cfg.foot_slip * np.sum(feet.contact * feet.speed**2, axis=-1),
+        "landing": cfg.landing * np.sum(overload**2, axis=-1),
+        "self_collision": cfg.self_collision * self_contact,
+    }
