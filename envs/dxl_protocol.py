@@ -86,9 +86,9 @@ def _crc_table() -> tuple[int, ...]:
 _CRC_TABLE = _crc_table()
 
 
-def crc16(data: bytes | bytearray | memoryview) -> int:
-    """The Protocol 2.0 CRC of ``data`` (CRC-16/BUYPASS: poly 0x8005, init 0, unreflected)."""
-    crc = 0
+def crc16(data: bytes | bytearray | memoryview, crc: int = 0) -> int:
+    """The Protocol 2.0 CRC of ``data`` (CRC-16/BUYPASS: poly 0x8005, init 0, unreflected);
+    ``crc`` continues a CRC computed over the bytes before ``data``."""
     table = _CRC_TABLE
     for b in data:
         crc = ((crc << 8) ^ table[((crc >> 8) ^ b) & 0xFF]) & 0xFFFF
@@ -125,12 +125,13 @@ def encode_status(servo_id: int, error: int = 0, params: bytes = b"") -> bytes:
 @dataclass(frozen=True)
 class Packet:
     """A decoded packet: ``params`` unstuffed; for a status packet ``error`` is the error byte
-    and ``params`` what follows it."""
+    and ``params`` what follows it; ``size`` the bytes it took on the wire."""
 
     servo_id: int
     instruction: int
     params: bytes
     error: int | None = None
+    size: int = 0
 
     @property
     def is_status(self) -> bool:
@@ -155,8 +156,8 @@ def decode(packet: bytes) -> Packet:
     if instruction == STATUS:
         if len(body) < 2:
             raise PacketError("status packet: expected an error byte after 0x55")
-        return Packet(packet[4], instruction, body[2:], body[1])
-    return Packet(packet[4], instruction, body[1:])
+        return Packet(packet[4], instruction, body[2:], body[1], len(packet))
+    return Packet(packet[4], instruction, body[1:], size=len(packet))
 
 
 class PacketReader:
@@ -243,11 +244,13 @@ def fast_sync_read_status(replies: list[tuple[int, int, bytes]]) -> bytes:
         raise PacketError("fast sync read: expected at least one reply")
     size = sum(len(d) + 4 for _, _, d in replies) + 3  # + instruction + final CRC
     packet = bytearray(HEADER + bytes((BROADCAST_ID, size & 0xFF, size >> 8, STATUS)))
-    for servo_id, error, data in replies:
-        packet += bytes((error, servo_id)) + bytes(data)
-        crc = crc16(packet)
-        packet += bytes((crc & 0xFF, crc >> 8))
     crc = crc16(packet)
+    for servo_id, error, data in replies:
+        part = bytes((error, servo_id)) + bytes(data)
+        crc = crc16(part, crc)
+        tail = bytes((crc & 0xFF, crc >> 8))
+        crc = crc16(tail, crc)
+        packet += part + tail
     return bytes(packet + bytes((crc & 0xFF, crc >> 8)))
 
 

@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
     "keyframe": ("recorders.keyframe_cli", "author, play and export keyframe motions"),
     "viz": ("handroid_data.viz_cli", "inspect an episode in Rerun"),
+    "fake-bus": ("envs.fake_bus_cli", "emulate Handroid's Dynamixel bus on a pseudo-terminal (simulated physics)"),
 }
 
 
