@@ -1,8 +1,10 @@
 """Rewrite a truncated or damaged MCAP file as a complete, indexed one.
 
 Everything :func:`~handroid_data.mcap_scan.scan_mcap` can read is copied byte for byte (no
-re-encoding): schemas, channels, metadata records and every message of every valid chunk, in
-log-time order. A ``handroid_recovery`` metadata record notes the source and what was lost.
+re-encoding): schemas, channels, metadata records (a rosbag2 bag's ``rosbag2`` record too) and
+every message of every valid chunk and of every damaged chunk before its damage, in log-time
+order. A ``handroid_recovery`` metadata record notes the source, what was lost and how many
+messages came from damaged chunks without a CRC check.
 The output appears complete or not at all (written to a temporary name, then renamed).
 """
 
@@ -87,6 +89,7 @@ def _recovery_note(scan: McapScan) -> dict[str, str]:
         "source_complete": str(loss.complete).lower(),
         "lost_bytes": str(loss.lost_bytes),
         "lost_messages": json.dumps(loss.lost_messages, sort_keys=True),
+        "unverified_messages": json.dumps(loss.unverified, sort_keys=True),
         "damaged": json.dumps([[d.offset, d.length, d.reason] for d in loss.damaged]),
     }
 

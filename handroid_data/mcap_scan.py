@@ -4,7 +4,13 @@ It never trusts the summary: it reads every record from the start, validates eac
 decompression, CRC of the uncompressed data), keeps every message of every good chunk, and
 notes each damaged or missing region in a :class:`LossReport`. After a damaged record it
 resynchronises on the next chunk whose CRC validates, so one bad chunk costs only itself.
-A file cut short (a killed recorder) keeps everything up to its last complete chunk.
+
+A damaged chunk gives up what it holds (:mod:`handroid_data.mcap_chunk`): a chunk that the file
+ends inside, whose compressed stream breaks off, or whose records stop parsing is decoded as far
+as its data goes and every complete message before the damage is kept, counted in
+:attr:`LossReport.unverified` (the chunk's CRC covers all of it, so they cannot be checked). A
+file cut short (a killed recorder, a rosbag2 bag whose only chunk was never closed) so keeps
+everything before the cut; files written without chunks keep every complete message anyway.
 """
 
 from __future__ import annotations
@@ -15,9 +21,16 @@ import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import zstandard
-
 from handroid_data.errors import RecordingError
+from handroid_data.mcap_chunk import (
+    CHUNK_RECORDS,
+    ChunkError,
+    CrcMismatch,
+    chunk_header,
+    decode_chunk,
+    decompressed_prefix,
+    split_records,
+)
 from handroid_data.topics import RECOVERY_METADATA_NAME
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -81,12 +94,15 @@ class LossReport:
     """What a file lacks. ``complete``: it ends with a summary, a footer and the magic.
     ``lost_messages``: per-topic counts known from sequence gaps, message indexes of damaged
     chunks and the summary statistics; messages whose channel definition was lost are counted
-    under ``"<unknown channel N>"``. A cut-off tail loses an unknown number of messages."""
+    under ``"<unknown channel N>"``. A cut-off tail loses an unknown number of messages.
+    ``unverified``: per-topic counts of messages kept from damaged chunks, before the damage,
+    without a CRC check (the chunk's CRC covers the whole chunk)."""
 
     complete: bool = False
     damaged: list[Damage] = field(default_factory=list)
     lost_messages: dict[str, int] = field(default_factory=dict)
     file_size: int = 0
+    unverified: dict[str, int] = field(default_factory=dict)
 
     @property
     def truncated(self) -> bool:
@@ -108,6 +124,10 @@ class LossReport:
         ]
         lines += [f"damaged at byte {d.offset} ({d.length} bytes): {d.reason}" for d in self.damaged]
         lines += [f"lost {n} messages on {t}" for t, n in sorted(self.lost_messages.items()) if n]
+        lines += [
+            f"kept {n} messages on {t} from damaged chunks, not CRC-verified"
+            for t, n in sorted(self.unverified.items())
+        ]
         if self.nothing_lost:
             lines.append("nothing lost")
         return "\n".join(lines)
@@ -177,9 +197,10 @@ class _Walker:
         self.scan.loss.file_size = len(buf)
         self.buf = memoryview(buf)
         self.raw = buf
-        self.zstd = zstandard.ZstdDecompressor()
         self.index_counts: dict[int, int] = {}  # channel -> messages indexed for damaged chunks
         self.after_damaged_chunk = False
+        self.salvaged: dict[int, int] = {}  # channel -> messages kept from the last damaged chunk
+        self.unverified: dict[int, int] = {}  # channel -> messages kept from all damaged chunks
         self.stats: dict[int, int] | None = None
 
     def damage(self, offset: int, length: int, reason: str) -> None:
@@ -199,7 +220,11 @@ class _Walker:
                 nxt = self.resync(pos + 1)
                 if nxt is None:
                     what = f"file ends inside a {name} record" if end > n else f"invalid record {name}"
-                    self.damage(pos, n - pos, f"{what} (record needs {9 + length} bytes, {n - pos} left)")
+                    what += f" (record needs {9 + length} bytes, {n - pos} left)"
+                    if opcode == _CHUNK and end > n:
+                        self.salvage(buf[pos + 9 : n], pos, n - pos, what)
+                    else:
+                        self.damage(pos, n - pos, what)
                     return
                 self.damage(pos, nxt - pos, f"unreadable {name} record; resumed at the next valid chunk")
                 pos = nxt
@@ -241,7 +266,8 @@ class _Walker:
             self.chunk(body, pos)
         elif opcode == _MESSAGE_INDEX and self.after_damaged_chunk:
             cid, nbytes = struct.unpack_from("<HI", body, 0)
-            self.index_counts[cid] = self.index_counts.get(cid, 0) + nbytes // 16
+            lost = max(0, nbytes // 16 - self.salvaged.get(cid, 0))
+            self.index_counts[cid] = self.index_counts.get(cid, 0) + lost
         elif opcode == 11:
             self.statistics(body)
         elif opcode == 12:
@@ -255,55 +281,57 @@ class _Walker:
         cid, seq, log_time, pub_time = struct.unpack_from("<HIQQ", body, 0)
         return RawMessage(cid, seq, log_time, pub_time, bytes(body[22:]))
 
-    def chunk_records(self, body: memoryview) -> bytes:
-        """Uncompressed, CRC-checked records of a chunk (raises _Bad)."""
-        _, _, usize, crc = struct.unpack_from("<QQQI", body, 0)
-        compression, p = _str(body, 28)
-        (rlen,) = struct.unpack_from("<Q", body, p)
-        if p + 8 + rlen > len(body):
-            raise _Bad(f"chunk data of {rlen} bytes runs past the record")
-        data = bytes(body[p + 8 : p + 8 + rlen])
-        if usize > max(1 << 26, 256 * rlen):
-            raise _Bad(f"implausible uncompressed size {usize} for {rlen} stored bytes")
-        if compression == "zstd":
-            try:
-                if zstandard.frame_content_size(data) not in (-1, usize):
-                    raise _Bad(f"zstd frame size disagrees with the chunk's uncompressed size {usize}")
-                data = self.zstd.decompress(data, max_output_size=usize)
-            except zstandard.ZstdError as e:
-                raise _Bad(f"zstd data corrupt ({e}); CRC not checkable") from None
-        elif compression != "":
-            raise _Bad(f"unsupported chunk compression {compression!r}")
-        if len(data) != usize:
-            raise _Bad(f"uncompressed size {len(data)}, expected {usize}")
-        if crc != 0 and zlib.crc32(data) != crc:
-            raise _Bad(f"CRC mismatch: stored 0x{crc:08x}, computed 0x{zlib.crc32(data):08x}")
-        return data
-
     def chunk(self, body: memoryview, pos: int) -> None:
         kept = len(self.scan.messages)
         try:
-            data = memoryview(self.chunk_records(body))
-            parsed: list[tuple[int, memoryview]] = []
-            p, n = 0, len(data)
-            while p < n:
-                if n - p < 9:
-                    raise _Bad("chunk records end mid-header")
-                opcode = data[p]
-                (length,) = struct.unpack_from("<Q", data, p + 1)
-                if p + 9 + length > n:
-                    raise _Bad("a record runs past the end of the chunk")
-                parsed.append((opcode, data[p + 9 : p + 9 + length]))
-                p += 9 + length
-            for opcode, rec in parsed:
-                if opcode in (3, 4, 5):
+            records, _, problem = split_records(decode_chunk(chunk_header(body)))
+            if problem:
+                raise ChunkError(problem)
+            for opcode, rec in records:
+                if opcode in CHUNK_RECORDS:
                     self.record(opcode, rec, pos)
-        except (_Bad, struct.error, UnicodeDecodeError, ValueError, MemoryError) as e:
+        except CrcMismatch as e:  # known bad, but not where: nothing in it can be trusted
             del self.scan.messages[kept:]
-            self.after_damaged_chunk = True
-            self.damage(pos, 9 + len(body), f"Chunk: {e}")
+            self.after_damaged_chunk, self.salvaged = True, {}
+            self.damage(pos, 9 + len(body), f"Chunk: {e}; the damage cannot be located, no message kept")
+            return
+        except (ChunkError, _Bad, struct.error, UnicodeDecodeError, ValueError, MemoryError) as e:
+            del self.scan.messages[kept:]
+            self.salvage(body, pos, 9 + len(body), f"Chunk: {e}")
             return
         self.scan.chunks.append((pos, 9 + len(body)))
+
+    def salvage(self, body: memoryview, pos: int, length: int, problem: str) -> None:
+        """Keep the complete records of the damaged chunk ``body`` that precede the damage."""
+        self.after_damaged_chunk, self.salvaged = True, {}
+        try:
+            header = chunk_header(body)
+        except ChunkError as e:
+            self.damage(pos, length, f"{problem}; {e}; nothing kept")
+            return
+        data, stop = decompressed_prefix(header)
+        records, used, _ = split_records(data)
+        kept = len(self.scan.messages)
+        for opcode, rec in records:
+            if opcode not in CHUNK_RECORDS:
+                continue
+            try:
+                self.record(opcode, rec, pos)
+            except (_Bad, struct.error, UnicodeDecodeError, ValueError):
+                break  # garbage from here on: keep what came before
+        self.after_damaged_chunk = True  # record() cleared it; the chunk's message indexes follow
+        for m in self.scan.messages[kept:]:
+            self.salvaged[m.channel_id] = self.salvaged.get(m.channel_id, 0) + 1
+            self.unverified[m.channel_id] = self.unverified.get(m.channel_id, 0) + 1
+        why = f"; {stop}" if stop and not (header.cut and "cut" in stop) else ""  # the cut: said
+        count = len(self.scan.messages) - kept
+        what = (
+            f"kept the {count} complete messages before the damage ({used} of "
+            f"{header.uncompressed_size} uncompressed bytes), not CRC-verified"
+            if count
+            else "no complete message before the damage"
+        )
+        self.damage(pos, length, f"{problem}{why}; {what}")
 
     def statistics(self, body: memoryview) -> None:
         p = 8 + 2 + 4 + 4 + 4 + 4 + 8 + 8
@@ -323,9 +351,9 @@ class _Walker:
                 (length,) = struct.unpack_from("<Q", raw, pos + 1)
                 if pos + 9 + length <= n and length >= 40:
                     try:
-                        self.chunk_records(self.buf[pos + 9 : pos + 9 + length])
+                        decode_chunk(chunk_header(self.buf[pos + 9 : pos + 9 + length]))
                         return pos
-                    except (_Bad, struct.error, UnicodeDecodeError, ValueError, MemoryError):
+                    except (ChunkError, struct.error, ValueError, MemoryError):
                         pass
             pos = raw.find(b"\x06", pos + 1)
         return None
@@ -367,6 +395,12 @@ class _Walker:
             out[key] = out.get(key, 0) + 1
         self.scan.messages = [m for m in self.scan.messages if m.channel_id in self.scan.channels]
         self.scan.loss.lost_messages = {k: v for k, v in out.items() if v > 0}
+        unverified: dict[str, int] = {}
+        for cid, count in self.unverified.items():
+            if cid in self.scan.channels:
+                topic = self.scan.channels[cid].topic
+                unverified[topic] = unverified.get(topic, 0) + count
+        self.scan.loss.unverified = unverified
 
 
 def scan_mcap(path: str | os.PathLike[str]) -> McapScan:
