@@ -25,6 +25,8 @@ import numpy as np
 
 from handroid_data.episode_frames import EpisodeFrames, EpisodeSkipped, read_episode
 from handroid_data.errors import HandroidError
+from handroid_data.metadata_defaults import MetadataDefaults
+from handroid_data.topic_map import TopicMap
 
 ROBOT_TYPE = "handroid"
 SIDECAR = Path("meta/handroid_episodes.jsonl")
@@ -39,7 +41,9 @@ class ConvertError(HandroidError):
 
 @dataclass
 class ConversionReport:
-    """What a conversion did. ``skipped`` and ``warnings`` hold one message per event."""
+    """What a conversion did. ``skipped`` and ``warnings`` hold one message per event;
+    ``filled`` counts the converted episodes without a ``handroid`` record per description of
+    what they were read with (:meth:`FilledMetadata.describe`)."""
 
     root: Path
     episodes: int = 0
@@ -47,13 +51,17 @@ class ConversionReport:
     skipped: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     written: bool = False
+    filled: dict[str, int] = field(default_factory=dict)
 
     def summary(self) -> str:
         where = str(self.root) if self.written else f"{self.root} (nothing written)"
-        return (
+        line = (
             f"converted {self.episodes} episodes, {self.frames} frames, "
             f"skipped {len(self.skipped)} -> {where}"
         )
+        for what, n in self.filled.items():
+            line += f"; {n} without a 'handroid' record, read with {what}"
+        return line
 
 
 def find_recordings(inputs: Iterable[str | os.PathLike[str]]) -> list[Path]:
@@ -160,14 +168,19 @@ def convert(
     max_gap_ms: float = 100.0,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
+    topic_map: TopicMap | None = None,
+    defaults: MetadataDefaults | None = None,
 ) -> ConversionReport:
     """Convert the recordings ``inputs`` (files or folders) into the dataset at ``out``.
 
     ``fps``: the grid rate (Hz); ``repo_id`` defaults to ``local/<out name>``; ``task``
     overrides the recordings' task text; ``max_gap_ms``: longest allowed gap in a required
-    stream (ms). Skipped episodes and warnings go to ``log`` (default: stderr, above the
-    progress bar) and into the report. Raises :class:`ConvertError` before writing anything if
-    the paths or options are unusable."""
+    stream (ms); ``topic_map`` and ``defaults``: how to read recordings of other programs
+    (:class:`~handroid_data.episode_reader.EpisodeReader`). Skipped episodes and warnings go to
+    ``log`` (default: stderr, above the progress bar) and into the report. Raises
+    :class:`ConvertError` before writing anything if the paths or options are unusable, and
+    :class:`~handroid_data.metadata_defaults.MissingMetadataError` (nothing written) for a
+    recording without a ``handroid`` record when ``defaults`` gives no embodiment."""
     from tqdm import tqdm
 
     root = Path(out)
@@ -204,7 +217,7 @@ def convert(
         builder = _Builder(staging, repo_id, fps, existing=root if append else None)
         for path in bar:
             try:
-                episode = read_episode(path, fps, max_gap_ms, task)
+                episode = read_episode(path, fps, max_gap_ms, task, topic_map, defaults)
                 builder.add(episode)
             except EpisodeSkipped as e:
                 note(report.skipped, f"skipped: {e}")
@@ -213,6 +226,9 @@ def convert(
                 note(report.warnings, f"warning: {w}")
             report.episodes += 1
             report.frames += episode.n_frames
+            if episode.filled is not None:
+                what = episode.filled.describe()
+                report.filled[what] = report.filled.get(what, 0) + 1
             bar.set_postfix(frames=report.frames, skipped=len(report.skipped))
         bar.close()
         if report.episodes:

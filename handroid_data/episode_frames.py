@@ -9,7 +9,8 @@ in SI units (rad, m), poses ``xyz + wxyz`` in the robot base frame.
 
 The converter relies only on ``docs/recording_format.md`` (through :class:`EpisodeReader`,
 which reads any file that follows it), never on how this project's writer happens to lay
-files out.
+files out. Recordings of other programs are read with a topic map and metadata defaults
+(``topic_map``, ``defaults``; see :class:`EpisodeReader`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from handroid_data import topics as tp
 from handroid_data.arm_spec import ARM_JOINT_NAMES
 from handroid_data.episode_reader import EpisodeReader
 from handroid_data.errors import HandroidError
+from handroid_data.metadata_defaults import FilledMetadata, MetadataDefaults, MissingMetadataError
 from handroid_data.resample import (
     ResampleError,
     hold_latest,
@@ -33,6 +35,7 @@ from handroid_data.resample import (
     tick_grid,
 )
 from handroid_data.spec import JOINT_NAMES
+from handroid_data.topic_map import TopicMap
 
 STATE = "observation.state"
 ACTION = "action"
@@ -114,6 +117,8 @@ class EpisodeFrames:
     info: dict[str, Any]
     """Episode metadata kept in the dataset's sidecar (``docs/dataset_format.md``)."""
     warnings: list[str] = field(default_factory=list)
+    filled: FilledMetadata | None = None
+    """Where the metadata came from, for a recording without a ``handroid`` record."""
 
     @property
     def n_frames(self) -> int:
@@ -148,14 +153,23 @@ def _check_frame(reader: EpisodeReader, topic: str) -> None:
 
 
 def read_episode(
-    path: str | Path, fps: int, max_gap_ms: float = 100.0, task: str | None = None
+    path: str | Path,
+    fps: int,
+    max_gap_ms: float = 100.0,
+    task: str | None = None,
+    topic_map: TopicMap | None = None,
+    defaults: MetadataDefaults | None = None,
 ) -> EpisodeFrames:
     """Read ``path`` and resample it onto the ``fps`` grid. Raises :class:`EpisodeSkipped` (the
     reason names the file, the topic and what was expected) for an unreadable recording, a
-    gap longer than ``max_gap_ms`` in a required stream, or streams that cannot make frames.
-    A truncated recording is converted up to its last complete data, with a warning."""
+    gap longer than ``max_gap_ms`` in a required stream, or streams that cannot make frames;
+    :class:`MissingMetadataError` (not a skip: the caller must say more) for a recording without
+    a ``handroid`` record when ``defaults`` gives no embodiment. A truncated recording is
+    converted up to its last complete data, with a warning."""
     try:
-        reader = EpisodeReader(path)
+        reader = EpisodeReader(path, topic_map=topic_map, defaults=defaults)
+    except MissingMetadataError:
+        raise
     except (HandroidError, OSError) as e:
         raise EpisodeSkipped(f"unreadable recording: {e}") from None
     layout = StreamLayout.of(reader)
@@ -221,7 +235,7 @@ def read_episode(
             f"{where}: task: expected a 'task' event or a non-empty metadata task; found neither "
             "(pass --task)"
         )
-    warnings = []
+    warnings = list(reader.warnings)
     if not reader.complete:
         warnings.append(
             f"{where}: truncated recording (no summary/footer); converted up to its last complete data, "
@@ -240,4 +254,4 @@ def read_episode(
         "recording_complete": reader.complete,
         "start_log_time_ns": int(ticks[0]),
     }
-    return EpisodeFrames(Path(reader.path), layout, frames, text, info, warnings)
+    return EpisodeFrames(Path(reader.path), layout, frames, text, info, warnings, reader.filled)

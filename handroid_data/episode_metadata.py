@@ -14,8 +14,9 @@ from handroid_data.errors import RecordingError
 from handroid_data.spec import SPEC
 from handroid_data.topics import FORMAT_VERSION
 
-SOURCES: tuple[str, ...] = ("synthetic", "replay", "avp", "keyframe", "policy")
-"""Where the episode's commands came from (avp: Apple Vision Pro teleoperation)."""
+SOURCES: tuple[str, ...] = ("synthetic", "replay", "avp", "keyframe", "policy", "unknown")
+"""Where the episode's commands came from (avp: Apple Vision Pro teleoperation; unknown: a
+recording from another program that does not say, see :mod:`handroid_data.metadata_defaults`)."""
 _KEYS = (
     "format_version",
     "spec_version",

@@ -1,11 +1,18 @@
 """Read one MCAP episode into numpy arrays (see ``docs/recording_format.md``).
 
 The reader works on complete, truncated and damaged files alike: it keeps every message of
-every chunk whose CRC validates and reports the rest in :attr:`EpisodeReader.loss`. It then
-checks the episode strictly and raises :class:`~handroid_data.errors.RecordingError`, naming
-the file, topic and field, for: a non-MCAP file, a missing ``handroid`` metadata record, a
-canonical topic with a foreign schema, a missing required topic, joint names that disagree
-with the spec, NaN/inf values, and log times that do not increase.
+every chunk whose CRC validates, and those before the damage in a damaged chunk, and reports
+the rest in :attr:`EpisodeReader.loss`. It then checks the episode strictly and raises
+:class:`~handroid_data.errors.RecordingError`, naming the file, topic and field, for: a non-MCAP
+file, a canonical topic with a foreign schema, a missing required topic, joint names that
+disagree with the spec, NaN/inf values, and log times that do not increase.
+
+Recordings of other programs (a ROS 2 bag): without a ``handroid`` metadata record, what it
+would say comes from ``defaults`` (:mod:`handroid_data.metadata_defaults`; the embodiment must
+be given), and ``topic_map`` (:mod:`handroid_data.topic_map`) says which recorded topics are
+the canonical ones. Their JointState messages, and those of every mapped topic, are taken by
+joint name (:mod:`handroid_data.joint_order`). What was filled in or adapted is listed in
+:attr:`EpisodeReader.warnings`; a ``rosbag2`` record is read into :attr:`EpisodeReader.rosbag2`.
 
 Arrays: times are int64 ns (MCAP log time); values float64 (points float32) in spec order;
 quaternions wxyz; positions m; angles rad.
@@ -24,10 +31,14 @@ from handroid_data import topics as tp
 from handroid_data.arm_spec import ARM_JOINT_NAMES
 from handroid_data.episode_metadata import EpisodeMetadata
 from handroid_data.errors import RecordingError
+from handroid_data.joint_order import joints_by_name
 from handroid_data.joint_state_batch import joint_states
 from handroid_data.mcap_scan import ChannelRecord, LossReport, RawMessage, resolve_recording, scan_mcap
+from handroid_data.metadata_defaults import FilledMetadata, MetadataDefaults, fill_metadata
 from handroid_data.ros2_codec import Ros2Codec
-from handroid_data.spec import JOINT_NAMES
+from handroid_data.rosbag2_metadata import ROSBAG2_METADATA_NAME, Rosbag2Info, parse_rosbag2_record
+from handroid_data.spec import JOINT_NAMES, SPEC
+from handroid_data.topic_map import TopicMap
 
 DEFAULT_REQUIRED_TOPICS: tuple[str, ...] = (tp.JOINT_STATES, tp.JOINT_COMMANDS)
 
@@ -50,23 +61,48 @@ class _Stream:
 
 
 class EpisodeReader:
-    """Load and check ``path`` (``NAME.mcap``, or ``NAME.mcap.part`` if only that exists)."""
+    """Load and check ``path`` (``NAME.mcap``, or ``NAME.mcap.part`` if only that exists).
+
+    Args:
+        required_topics: canonical topics the episode must have.
+        topic_map: recorded topics to read as canonical ones (other programs' names).
+        defaults: what a missing ``handroid`` record would say; ignored when the file has one.
+    """
 
     def __init__(
-        self, path: str | os.PathLike[str], required_topics: Iterable[str] = DEFAULT_REQUIRED_TOPICS
+        self,
+        path: str | os.PathLike[str],
+        required_topics: Iterable[str] = DEFAULT_REQUIRED_TOPICS,
+        topic_map: TopicMap | None = None,
+        defaults: MetadataDefaults | None = None,
     ) -> None:
         self.path = resolve_recording(path)
         scan = scan_mcap(self.path)
         self.loss: LossReport = scan.loss
         self.complete: bool = scan.loss.complete
         self.profile, self.library = scan.profile, scan.library
+        self.warnings: list[str] = []
+        """What was filled in or adapted to read the file (foreign recordings)."""
+        bag = scan.metadata.get(ROSBAG2_METADATA_NAME)
+        self.rosbag2: Rosbag2Info | None = parse_rosbag2_record(bag) if bag is not None else None
         record = scan.metadata.get(tp.METADATA_NAME)
+        self.filled: FilledMetadata | None = None
+        """Where the metadata came from when the file has no ``handroid`` record."""
         if record is None:
-            raise RecordingError(
-                f"{self.path}: metadata record {tp.METADATA_NAME!r} missing; "
-                f"found records {sorted(scan.metadata)}"
+            self.filled = fill_metadata(defaults, self.path, scan.library, sorted(scan.metadata))
+            self.episode_metadata = self.filled.metadata
+            self.warnings.append(
+                f"{self.path}: no {tp.METADATA_NAME!r} metadata record (written by "
+                f"{scan.library or 'an unnamed library'!r}); read with {self.filled.describe()}"
             )
-        self.episode_metadata = EpisodeMetadata.from_record(record, str(self.path))
+        else:
+            self.episode_metadata = EpisodeMetadata.from_record(record, str(self.path))
+            given = defaults.embodiment if defaults else None
+            if given and given != self.episode_metadata.embodiment:
+                self.warnings.append(
+                    f"{self.path}: embodiment {given!r} given, but the {tp.METADATA_NAME!r} record "
+                    f"says {self.episode_metadata.embodiment!r}; the record's is used"
+                )
         self.metadata: dict[str, Any] = self.episode_metadata.to_dict()
         self.extra_metadata = {k: v for k, v in scan.metadata.items() if k != tp.METADATA_NAME}
         by_topic: dict[str, list[RawMessage]] = {}
@@ -75,17 +111,25 @@ class EpisodeReader:
             ch = scan.channels[m.channel_id]
             by_topic.setdefault(ch.topic, []).append(m)
             channel_of.setdefault(ch.topic, ch)
-        missing = [t for t in required_topics if t not in by_topic]
+        mapped = (topic_map or TopicMap()).sources(by_topic, str(self.path))
+        origin: dict[str, str] = {}  # topic as read -> recorded topic, in the file's order
+        for t in by_topic:
+            origin |= {c: t for c, r in mapped.items() if r == t} or {t: t}
+        missing = [t for t in required_topics if t not in origin]
         if missing:
+            hint = f" (map a recorded topic onto it: topic map entry '{missing[0]}=RECORDED')"
+            hint = hint if record is None else ""
             raise RecordingError(
-                f"{self.path}: required topics {missing} missing; found topics {sorted(by_topic)}"
+                f"{self.path}: required topics {missing} missing; found topics {sorted(by_topic)}{hint}"
             )
         self._codec = Ros2Codec()
         self._streams: dict[str, _Stream] = {}
-        for topic, msgs in by_topic.items():
-            ch = channel_of[topic]
+        for topic, recorded in origin.items():
+            ch = channel_of[recorded]
             schema = scan.schemas.get(ch.schema_id)
-            self._streams[topic] = self._decode_topic(topic, ch, schema, msgs)
+            by_name = record is None or recorded != topic
+            where = f"{self.path}: {topic}" if recorded == topic else f"{self.path}: {recorded} (as {topic})"
+            self._streams[topic] = self._decode_topic(where, topic, ch, schema, by_topic[recorded], by_name)
         self.topics: dict[str, int] = {t: len(s.t_ns) for t, s in sorted(self._streams.items())}
 
     # --- accessors ----------------------------------------------------------------------------
@@ -174,8 +218,11 @@ class EpisodeReader:
 
     # --- decoding and checks ------------------------------------------------------------------
 
-    def _decode_topic(self, topic: str, ch: ChannelRecord, schema: Any, msgs: list[RawMessage]) -> _Stream:
-        where = f"{self.path}: {topic}"
+    def _decode_topic(
+        self, where: str, topic: str, ch: ChannelRecord, schema: Any, msgs: list[RawMessage], by_name: bool
+    ) -> _Stream:
+        """Decode one topic's messages; ``by_name``: take JointState joints by name
+        (:func:`~handroid_data.joint_order.joints_by_name`) instead of requiring the spec's list."""
         t_ns = np.array([m.log_time for m in msgs], np.int64)
         expected = tp.schema_for_topic(topic)
         legacy = topic == tp.EVENTS and schema is not None and schema.encoding == tp.EVENT_SCHEMA_V1.encoding
@@ -191,16 +238,9 @@ class EpisodeReader:
                     f"{where}: foreign schema; expected {expected.name} ({expected.encoding}, "
                     f"{expected.message_encoding}), found {found[0]} ({found[1]}, {ch.message_encoding})"
                 )
-        strict = topic != tp.EVENTS
-        steps = np.diff(t_ns)
-        bad = np.flatnonzero(steps <= 0 if strict else steps < 0)
-        if bad.size:
-            i = int(bad[0]) + 1
-            raise RecordingError(
-                f"{where}: non-monotonic time; expected log times "
-                f"{'increasing' if strict else 'non-decreasing'}, "
-                f"found {t_ns[i]} ns after {t_ns[i - 1]} ns at message {i}"
-            )
+        joints_by_name_here = by_name and expected is tp.JOINT_STATE
+        if not joints_by_name_here:  # else checked on the messages that carry these joints
+            _check_times(where, t_ns, strict=topic != tp.EVENTS)
         if expected is None:
             return _Stream(t_ns, {}, [m.data for m in msgs])
         if legacy:
@@ -220,7 +260,28 @@ class EpisodeReader:
                 self._decode_one(where, i, lambda d: _FIELDS[expected.name](decode(d)), m.data)
                 for i, m in enumerate(msgs)
             ]
+        if joints_by_name_here:
+            return self._joints_by_name(where, topic, rows, t_ns)
         fields = self._stack(where, topic, rows, t_ns)
+        return _Stream(t_ns, fields)
+
+    def _joints_by_name(
+        self, where: str, topic: str, rows: list[dict[str, Any]], t_ns: np.ndarray
+    ) -> _Stream:
+        arm = topic.startswith("/arm/")
+        target = ARM_JOINT_NAMES if arm else JOINT_NAMES
+        fill = None if arm else np.array(SPEC.default_pose(self.episode_metadata.embodiment))
+        keys = ("position",) if topic.endswith("commands") else ("position", "velocity", "effort")
+        fields, keep, notes = joints_by_name(rows, target, fill, where, keys)
+        t_ns = t_ns[keep]
+        _check_times(where, t_ns, strict=True)
+        position = fields["position"]
+        if not np.isfinite(position).all():
+            i = int(np.argwhere(~np.isfinite(position))[0][0])
+            raise RecordingError(
+                f"{where}: message {i} (t = {t_ns[i]} ns) position: expected finite values, found NaN/inf"
+            )
+        self.warnings += notes
         return _Stream(t_ns, fields)
 
     @staticmethod
@@ -271,6 +332,19 @@ class EpisodeReader:
         if "frame_id" in rows[0]:
             out["frame_id"] = np.array([r["frame_id"] for r in rows], dtype=str)
         return out
+
+
+def _check_times(where: str, t_ns: np.ndarray, strict: bool) -> None:
+    """Log times increase (``strict``) or do not decrease; else :class:`RecordingError`."""
+    steps = np.diff(t_ns)
+    bad = np.flatnonzero(steps <= 0 if strict else steps < 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise RecordingError(
+            f"{where}: non-monotonic time; expected log times "
+            f"{'increasing' if strict else 'non-decreasing'}, "
+            f"found {t_ns[i]} ns after {t_ns[i - 1]} ns at message {i}"
+        )
 
 
 def _joint_state_rows(msgs: list[RawMessage], decode: Any) -> list[dict[str, Any]] | None:

@@ -1,9 +1,12 @@
 """``handroid mcap``: inspect and recover MCAP episode recordings.
 
-``handroid mcap info FILE`` prints topics, message counts, rates, duration, metadata, and
-whether the file is complete or truncated, then checks it as an episode.
-``handroid mcap recover IN OUT`` rewrites a truncated or damaged file as a complete one; its
-exit status is 0 if nothing was lost, 3 if something was, 1 if nothing could be read.
+``handroid mcap info FILE`` prints topics, message counts, rates, duration, metadata (and what
+a ``rosbag2`` record says), and whether the file is complete or truncated, then checks it as an
+episode; a recording of another program is checked with the flags of
+:mod:`handroid_data.recording_options_cli` (``--embodiment``, ``--topic-map``, ...).
+``handroid mcap recover IN OUT`` rewrites a truncated or damaged file as a complete one, with
+every complete message of a damaged chunk before the damage; its exit status is 0 if nothing
+was lost, 3 if something was, 1 if nothing could be read.
 """
 
 from __future__ import annotations
@@ -13,8 +16,10 @@ import json
 import sys
 from typing import Any
 
-from handroid_data.errors import RecordingError
+from handroid_data.errors import HandroidError, RecordingError
 from handroid_data.mcap_scan import McapScan, resolve_recording, scan_mcap
+from handroid_data.recording_options_cli import add_recording_options, flag_error, recording_options
+from handroid_data.rosbag2_metadata import ROSBAG2_METADATA_NAME, parse_rosbag2_record
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     info = sub.add_parser("info", help="topics, counts, rates, duration, metadata, completeness")
     info.add_argument("file", help="episode .mcap (or .mcap.part)")
     info.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    add_recording_options(info)
     info.set_defaults(run=run_info)
     rec = sub.add_parser("recover", help="rewrite a truncated/damaged file as a complete one")
     rec.add_argument("input", help="damaged or unfinished .mcap / .mcap.part")
@@ -53,6 +59,7 @@ def info_dict(scan: McapScan) -> dict[str, Any]:
     """What ``handroid mcap info`` reports, as plain data."""
     times = [m.log_time for m in scan.messages]
     loss = scan.loss
+    bag = scan.metadata.get(ROSBAG2_METADATA_NAME)
     return {
         "file": str(scan.path),
         "state": "complete" if loss.complete else "truncated",
@@ -68,24 +75,32 @@ def info_dict(scan: McapScan) -> dict[str, Any]:
         "nothing_lost": loss.nothing_lost,
         "lost_bytes": loss.lost_bytes,
         "lost_messages": loss.lost_messages,
+        "unverified_messages": loss.unverified,
         "damaged": [{"offset": d.offset, "length": d.length, "reason": d.reason} for d in loss.damaged],
+        "rosbag2": parse_rosbag2_record(bag).describe() if bag is not None else None,
     }
 
 
 def run_info(args: argparse.Namespace) -> int:
     from handroid_data.episode_reader import EpisodeReader
+    from handroid_data.metadata_defaults import MissingMetadataError
 
     path = resolve_recording(args.file)
+    topic_map, defaults = recording_options(args)
     try:
         scan = scan_mcap(path)
     except RecordingError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     info = info_dict(scan)
+    info["warnings"] = []
     try:
-        EpisodeReader(path)
+        reader = EpisodeReader(path, topic_map=topic_map, defaults=defaults)
         info["episode_check"] = "ok"
-    except RecordingError as e:
+        info["warnings"] = reader.warnings
+    except MissingMetadataError as e:
+        info["episode_check"] = str(flag_error(e))
+    except HandroidError as e:
         info["episode_check"] = str(e)
     if args.json:
         print(json.dumps(info, indent=2))
@@ -95,7 +110,10 @@ def run_info(args: argparse.Namespace) -> int:
     print(f"library:   {info['library']}  (profile {info['profile'] or '-'})")
     print(f"duration:  {info['duration_s']:.3f} s  ({info['messages']} messages)")
     for name, record in info["metadata"].items():
-        print(f"metadata {name}: " + ", ".join(f"{k}={v!r}" for k, v in record.items()))
+        if name == ROSBAG2_METADATA_NAME:
+            print(f"rosbag2:   {info['rosbag2']}")
+        else:
+            print(f"metadata {name}: " + ", ".join(f"{k}={v!r}" for k, v in record.items()))
     width = max([len(r["topic"]) for r in info["topics"]] + [5])
     print(f"{'topic':<{width}}  {'messages':>8}  {'rate Hz':>8}  schema")
     for r in info["topics"]:
@@ -105,6 +123,10 @@ def run_info(args: argparse.Namespace) -> int:
         print(f"damaged:   byte {d.offset}, {d.length} bytes: {d.reason}")
     for topic, n in sorted(scan.loss.lost_messages.items()):
         print(f"lost:      {n} messages on {topic}")
+    for topic, n in sorted(scan.loss.unverified.items()):
+        print(f"unverified: {n} messages on {topic} kept from damaged chunks (no CRC check possible)")
+    for w in info["warnings"]:
+        print(f"warning:   {w}")
     print(f"episode check: {info['episode_check']}")
     return 0
 
@@ -120,20 +142,25 @@ def run_recover(args: argparse.Namespace) -> int:
         return int(RecoveryStatus.NOTHING_READ)
     for topic, n in result.kept.items():
         lost = result.loss.lost_messages.get(topic, 0)
-        print(f"kept {n:>7} messages on {topic}" + (f" (lost {lost})" if lost else ""))
+        unverified = result.loss.unverified.get(topic, 0)
+        notes = [f"lost {lost}"] if lost else []
+        notes += [f"{unverified} from damaged chunks, not CRC-verified"] if unverified else []
+        print(f"kept {n:>7} messages on {topic}" + (f" ({'; '.join(notes)})" if notes else ""))
     for topic, n in sorted(result.loss.lost_messages.items()):
         if topic not in result.kept:
             print(f"kept       0 messages on {topic} (lost {n})")
     for d in result.loss.damaged:
-        print(f"dropped byte {d.offset}, {d.length} bytes: {d.reason}")
+        print(f"damaged byte {d.offset}, {d.length} bytes: {d.reason}")
     status = result.status
     if status is RecoveryStatus.NOTHING_READ:
         print(f"nothing could be read from {source}; no output written", file=sys.stderr)
     else:
+        unverified = sum(result.loss.unverified.values())
         what = (
             "nothing lost"
             if status is RecoveryStatus.NOTHING_LOST
-            else f"{result.loss.lost_bytes} bytes lost"
+            else f"{result.loss.lost_bytes} damaged bytes"
+            + (f", {unverified} of the messages kept from them without a CRC check" if unverified else "")
         )
         print(f"wrote {result.output} ({sum(result.kept.values())} messages; {what})")
     return int(status)

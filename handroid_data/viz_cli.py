@@ -4,7 +4,8 @@ PATH is an MCAP episode, a LeRobot dataset root (``--episode N``, default 0) or 
 output folder (every ``*.mcap`` below it; ``--episode N`` picks the N-th). ``--save OUT.rrd``
 writes a recording; ``--spawn`` opens the native viewer; ``--serve`` serves it to the web viewer
 until Ctrl-C. With none of them the recording is saved to a temporary ``.rrd`` whose path is
-printed with the command that opens it.
+printed with the command that opens it. Recordings of other programs (ROS 2 bags) open with
+``--embodiment`` and ``--topic-map`` (:mod:`handroid_data.recording_options_cli`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+
+from handroid_data.recording_options_cli import add_recording_options, flag_error, recording_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--serve", action="store_true", help="serve the web viewer until Ctrl-C")
     parser.add_argument("--grpc-port", type=int, default=9876, help="gRPC port of --serve (default 9876)")
     parser.add_argument("--web-port", type=int, default=9090, help="HTTP port of --serve (default 9090)")
+    add_recording_options(parser)
     parser.set_defaults(run=run)
 
 
@@ -47,19 +51,26 @@ def viewer_command() -> str:
 def run(args: argparse.Namespace) -> int:
     import rerun as rr
 
+    from handroid_data.metadata_defaults import MissingMetadataError
     from handroid_data.viz.recording import visualize
 
     save = args.save
     if save is None and not args.spawn and not args.serve:
         save = _temporary_rrd(args.path)
+    topic_map, defaults = recording_options(args)
     started = time.perf_counter()
-    report = visualize(
-        args.path,
-        episode=args.episode,
-        save=save,
-        spawn=args.spawn,
-        serve_port=args.grpc_port if args.serve else None,
-    )
+    try:
+        report = visualize(
+            args.path,
+            episode=args.episode,
+            save=save,
+            spawn=args.spawn,
+            serve_port=args.grpc_port if args.serve else None,
+            topic_map=topic_map,
+            defaults=defaults,
+        )
+    except MissingMetadataError as e:
+        raise flag_error(e) from None
     seconds = time.perf_counter() - started
     if report.saved is not None:
         print(f"saved {report.saved}; open it with: {viewer_command()} {report.saved}")

@@ -17,7 +17,9 @@ import numpy as np
 
 from handroid_data import topics as tp
 from handroid_data.errors import HandroidError
+from handroid_data.metadata_defaults import MetadataDefaults
 from handroid_data.spec import SLIDE_TRAVEL, SPEC
+from handroid_data.topic_map import TopicMap
 
 
 class VizError(HandroidError):
@@ -92,7 +94,8 @@ class VizEpisode:
 
 def guess_embodiment(joints: np.ndarray) -> str:
     """``hand`` or ``humanoid`` from the slides' mean position (joints 9 and 26, m): the hand
-    has them out at ``SLIDE_TRAVEL``, the humanoid in at 0. For recordings without metadata."""
+    has them out at ``SLIDE_TRAVEL``, the humanoid in at 0. For dataset episodes whose sidecar
+    row lacks the embodiment (MCAP recordings always have one: recorded or given)."""
     slides = [SPEC.index("m6_slide_ii"), SPEC.index("m6_slide_v")]
     return "hand" if float(np.mean(joints[:, slides])) > SLIDE_TRAVEL / 2 else "humanoid"
 
@@ -104,12 +107,18 @@ def _event_note(event: dict[str, Any], t0_ns: int) -> EventNote:
     return EventNote((int(event["t_ns"]) - t0_ns) / 1e9, text, tp.event_level(kind, extra))
 
 
-def load_mcap_episode(path: str | os.PathLike[str], name: str | None = None) -> VizEpisode:
-    """Read an MCAP episode (``docs/recording_format.md``) into a :class:`VizEpisode`."""
+def load_mcap_episode(
+    path: str | os.PathLike[str],
+    name: str | None = None,
+    topic_map: TopicMap | None = None,
+    defaults: MetadataDefaults | None = None,
+) -> VizEpisode:
+    """Read an MCAP episode (``docs/recording_format.md``) into a :class:`VizEpisode`;
+    ``topic_map`` and ``defaults`` read a recording of another program (see ``EpisodeReader``)."""
     from handroid_data.episode_frames import success_label
     from handroid_data.episode_reader import EpisodeReader
 
-    reader = EpisodeReader(path)
+    reader = EpisodeReader(path, topic_map=topic_map, defaults=defaults)
     topics = reader.topics
     t_js, q, _, _ = reader.joint_states()
     if len(t_js) == 0:
@@ -128,7 +137,7 @@ def load_mcap_episode(path: str | os.PathLike[str], name: str | None = None) -> 
     t_jc, c = reader.joint_commands()
     ep = VizEpisode(
         name=name or Path(reader.path).name.split(".mcap")[0],
-        embodiment=str(reader.metadata.get("embodiment") or guess_embodiment(q)),
+        embodiment=reader.episode_metadata.embodiment,  # recorded or given, never guessed
         joints=Series(secs(t_js), q),
         commands=Series(secs(t_jc), c),
         ee_pose=pose(tp.EE_POSE),
@@ -155,4 +164,5 @@ def load_mcap_episode(path: str | os.PathLike[str], name: str | None = None) -> 
         ep.notes.insert(
             0, EventNote(0.0, "recording truncated (no summary); shown up to its last data", "WARN")
         )
+    ep.notes[:0] = [EventNote(0.0, w, "WARN") for w in reader.warnings]
     return ep

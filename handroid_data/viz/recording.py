@@ -23,6 +23,8 @@ from pathlib import Path
 
 import rerun as rr
 
+from handroid_data.metadata_defaults import MetadataDefaults
+from handroid_data.topic_map import TopicMap
 from handroid_data.viz import layout as lay
 from handroid_data.viz.blueprint import default_blueprint
 from handroid_data.viz.dataset_episode import is_dataset, load_dataset_episode
@@ -51,15 +53,22 @@ def _recordings_below(folder: Path) -> list[Path]:
     return sorted(found)
 
 
-def find_episodes(path: str | os.PathLike[str], episode: int | None = None) -> list[EpisodeSource]:
-    """The episodes ``path`` holds (see the module docstring); raises :class:`VizError`."""
+def find_episodes(
+    path: str | os.PathLike[str],
+    episode: int | None = None,
+    topic_map: TopicMap | None = None,
+    defaults: MetadataDefaults | None = None,
+) -> list[EpisodeSource]:
+    """The episodes ``path`` holds (see the module docstring); raises :class:`VizError`.
+    ``topic_map`` and ``defaults`` read MCAP recordings of other programs (``EpisodeReader``)."""
     p = Path(path)
+    reading = {"topic_map": topic_map, "defaults": defaults}
     if p.is_file():
         if episode is not None:
             raise VizError(
                 f"{p}: --episode applies to a dataset or a folder of episodes, not to one MCAP file"
             )
-        return [EpisodeSource(p.name.split(".mcap")[0], "", lambda: load_mcap_episode(p))]
+        return [EpisodeSource(p.name.split(".mcap")[0], "", lambda: load_mcap_episode(p, **reading))]
     if not p.is_dir():
         raise VizError(
             f"{p}: not found; expected an MCAP episode, a LeRobot dataset root or a folder of episodes"
@@ -82,7 +91,9 @@ def find_episodes(path: str | os.PathLike[str], episode: int | None = None) -> l
     for f in files:
         name = lay.safe_name(str(f.relative_to(p)).split(".mcap")[0])
         sources.append(
-            EpisodeSource(name, f"episodes/{name}", lambda f=f, name=name: load_mcap_episode(f, name))
+            EpisodeSource(
+                name, f"episodes/{name}", lambda f=f, name=name: load_mcap_episode(f, name, **reading)
+            )
         )
     return sources
 
@@ -175,13 +186,16 @@ def visualize(
     save: str | os.PathLike[str] | None = None,
     spawn: bool = False,
     serve_port: int | None = None,
+    topic_map: TopicMap | None = None,
+    defaults: MetadataDefaults | None = None,
 ) -> VizReport:
     """Log ``path`` to ``save`` (an ``.rrd``), a spawned viewer (``spawn``) and/or a gRPC
-    server on ``serve_port``. Nothing appears at ``save`` unless the whole recording was logged."""
+    server on ``serve_port``. Nothing appears at ``save`` unless the whole recording was logged.
+    ``topic_map`` and ``defaults`` read MCAP recordings of other programs (``EpisodeReader``)."""
     if save is None and not spawn and serve_port is None:
         raise VizError("visualize: expected at least one output (save, spawn or serve_port)")
     viewer = check_viewer() if spawn else None
-    sources = find_episodes(path, episode)
+    sources = find_episodes(path, episode, topic_map, defaults)
     episodes = [(src, src.load()) for src in sources]
     recording_id = sources[0].name if len(sources) == 1 else lay.safe_name(Path(path).resolve().name)
     report = VizReport()
