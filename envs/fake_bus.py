@@ -14,18 +14,21 @@ has a hardware error.
 Timing: the pty moves bytes at memory speed, so the emulator keeps the bus's own clock: an
 instruction ends ``10 bits x bytes / baud`` after it could start (after the previous traffic),
 each status packet is released when its last byte would have arrived (servos answer one after
-the other in request order), and a host opened at another baud rate than the servos' hears
+the other in request order), answers not yet through when the host sends again are lost (a
+half-duplex bus: they collide), and a host opened at another baud rate than the servos' hears
 nothing, as on a real bus.
 
 Faults (console commands on stdin, or ``--fault T:COMMAND`` to run one T s after start):
 
-* ``silent ID[,ID..]`` / ``answer ID[,ID..]``: servos stop / resume answering;
+* ``silent ID[,ID..]`` / ``answer ID[,ID..]``: servos drop off the bus / come back (they neither
+  answer nor hear instructions, as with a broken cable: they hold their last goal);
 * ``crc RATE``: that fraction of status packets (0..1) leave with a corrupted CRC;
 * ``heat ID RATE``: the servo's temperature rises by RATE degC/s on top of its own heating;
+  ``temperature ID DEGC`` sets it;
 * ``latency SECONDS``: every status packet is that much later;
 * ``model ID NUMBER``: the servo reports another Model Number (a wrong servo fitted);
-* ``clear``: no faults. Also ``nudge ID PULSES`` (turn a joint by hand), ``status`` (one JSON
-  line: time, torque, temperatures, errors, goals, counters) and ``quit``.
+* ``clear``: no faults. Also ``nudge ID AMOUNT`` (turn the servo's joint by hand, rad or m),
+  ``status`` (one JSON line: time, torque, temperatures, errors, goals, counters), ``quit``.
 """
 
 from __future__ import annotations
@@ -70,6 +73,7 @@ class BusCounters:
     statuses: int = 0
     corrupted: int = 0
     dropped_for_baud: int = 0
+    collisions: int = 0  # answers lost because the host sent before they were through
 
 
 class FakeBus:
@@ -116,8 +120,7 @@ class FakeBus:
         for servo, raw in replies:
             t += servo.return_delay_s + p.wire_seconds(len(raw), servo.baud)
             out.append((t + self.faults.latency_s, self._maybe_corrupt(raw)))
-        if out:
-            self.bus_free_at = out[-1][0]
+        self.bus_free_at = t  # the injected latency is the host's (USB) delay: it holds no bus time
         self.counters.statuses += len(out)
         return out
 
@@ -237,6 +240,10 @@ class FakeBus:
                 self.faults.crc_rate = float(args[0])
             elif cmd == "heat" and len(args) == 2:
                 self.physics.heat_fault[self.index[self._ids(args[0])[0]]] = float(args[1])
+            elif cmd == "temperature" and len(args) == 2:
+                servo = self.by_id[self._ids(args[0])[0]]
+                servo.temperature = float(args[1])
+                self.physics.set_temperature(self.index[servo.servo_id], float(args[1]))
             elif cmd == "latency" and len(args) == 1 and float(args[0]) >= 0.0:
                 self.faults.latency_s = float(args[0])
             elif cmd == "clear" and not args:
@@ -245,14 +252,14 @@ class FakeBus:
             elif cmd == "model" and len(args) == 2:
                 self.by_id[self._ids(args[0])[0]]._set(dm.MODEL_NUMBER, 2, int(args[1]))
             elif cmd == "nudge" and len(args) == 2:
-                self.physics.nudge(self.index[self._ids(args[0])[0]], int(args[1]))
+                self.physics.nudge(self.index[self._ids(args[0])[0]], float(args[1]))
             elif cmd == "status" and not args:
                 return json.dumps(self.status())
             else:
                 raise FakeBusError(
                     f"console: {line.strip()!r}: expected one of silent IDS, answer IDS, crc RATE (0..1), "
-                    "heat ID DEGC_PER_S, latency SECONDS, clear, model ID NUMBER, nudge ID PULSES, status, "
-                    "quit"
+                    "heat ID DEGC_PER_S, temperature ID DEGC, latency SECONDS, clear, model ID NUMBER, "
+                    "nudge ID AMOUNT, status, quit"
                 )
         except ValueError as exc:
             if isinstance(exc, FakeBusError):
@@ -322,6 +329,9 @@ class FakeBus:
                     if self._host_baud(slave) != self.servos[0].baud:
                         self.counters.dropped_for_baud += 1
                     else:
+                        if pending:  # the host talks over answers still on the wire: they collide
+                            self.counters.collisions += len(pending)
+                            pending.clear()
                         pending.extend(self.receive(data, now))
                 if console is not None and console.fileno() in ready:
                     line = console.readline()

@@ -27,16 +27,14 @@ import mujoco
 import numpy as np
 
 from envs import dxl_models as dm
+from envs.dxl_calibration import RAD_TO_PULSES, RATIO
 from envs.fake_servo import AMBIENT_C, EmulatedServo
 from envs.sim_robot import SimRobot
-from handroid_data.spec import PINION_RADIUS, SPEC, JointType
+from handroid_data.spec import SPEC, JointType
 
 MAX_LAG_S = 0.05
 HEATING = 0.6  # degC/s at stall load
 COOLING_TAU = 300.0  # s
-RAD_TO_PULSES = dm.PULSES_PER_REV / (2.0 * np.pi)
-RATIO = np.array([1.0 / PINION_RADIUS if j.type is JointType.PRISMATIC else 1.0 for j in SPEC.joints])
-"""Servo rad per joint unit (1 for a revolute joint, 1 / pinion radius for a slide)."""
 
 
 @dataclass(frozen=True)
@@ -154,13 +152,17 @@ class ServoPhysics:
             t = s.temperature if temps is None else float(temps[i])
             s.set_present(int(pos[i]), int(vel[i]), self._models[i].raw_from_effort(float(horn[i])), t)
 
-    def nudge(self, index: int, pulses: int) -> None:
-        """Move joint ``index`` (spec order) by ``pulses`` of its servo, as a hand would."""
-        q = self.data.qpos[self._qadr[index]]
-        self.data.qpos[self._qadr[index]] = q + pulses * self.mounting.sign[index] / (
-            RATIO[index] * RAD_TO_PULSES
-        )
+    def nudge(self, index: int, amount: float) -> None:
+        """Move joint ``index`` (spec order) by ``amount`` (rad, or m for a slide), as a hand would."""
+        self.data.qpos[self._qadr[index]] += amount
+        self._ctrl[index] += amount
         mujoco.mj_forward(self.model, self.data)
+        self.publish()
+
+    def set_temperature(self, index: int, degc: float) -> None:
+        temps = getattr(self, "_temps", None)
+        if temps is not None:
+            temps[index] = degc
         self.publish()
 
     @property

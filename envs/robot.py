@@ -9,7 +9,9 @@ a hardware backend blocks until the next state arrives from the bus.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -52,12 +54,17 @@ def check_targets(targets: np.ndarray, size: int, what: str) -> np.ndarray:
     return arr
 
 
+EventSink = Callable[..., Any]
+"""``sink(t, kind, **fields)``: where a robot reports its own events (``EpisodeWriter.log_event``)."""
+
+
 class Robot(ABC):
     """One Handroid, simulated or real."""
 
     joint_names: tuple[str, ...] = JOINT_NAMES
     control_dt: float
     has_arm: bool
+    _event_sink: EventSink | None = None
 
     @property
     @abstractmethod
@@ -100,6 +107,12 @@ class Robot(ABC):
             self.step()
         self._set_embodiment(EmbodimentName(target).value)
         return self.read_state()
+
+    def set_event_sink(self, sink: EventSink | None) -> None:
+        """Report the robot's own events (the hardware backend's ``safety`` events: torque off,
+        held commands, clamps) to ``sink`` at robot time; ``None`` stops reporting. The
+        simulated backend has none."""
+        self._event_sink = sink
 
     def close(self) -> None:  # noqa: B027 - optional hook, a no-op in simulation
         """Release the hardware (nothing to do in simulation)."""
