@@ -8,8 +8,16 @@ and the same pushes; the task configurations hold a :class:`Randomization`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
+
+from envs.humanoid_batch import nominal_physics, scaled_physics
+from envs.scenes import load_model
+
+if TYPE_CHECKING:
+    from envs.sim_robot import SimRobot
 
 
 @dataclass(frozen=True)
@@ -41,6 +49,24 @@ class Randomization:
             latency=(0.0, 0.0),
             push_velocity=0.0,
         )
+
+
+def randomize(robot: SimRobot, rng: np.random.Generator, r: Randomization) -> None:
+    """Draw ``robot``'s physics from ``r`` as the batched env draws each episode's (floor
+    friction, link masses, servo gains and torque limits, scaled from the scene's values); a
+    ``SimRobot`` has no action latency, and pushes are the caller's."""
+    m = robot.model
+    fields = scaled_physics(
+        nominal_physics(load_model(robot.scene)),  # scaled from the scene's values, not the robot's
+        m.geom("floor").id,
+        rng.uniform(*r.friction, size=1),
+        rng.uniform(*r.mass_scale, size=(1, m.nbody)),
+        rng.uniform(*r.gain_scale, size=(1, 27)),
+        rng.uniform(*r.torque_scale, size=(1, 27)),
+    )
+    for name, value in fields.items():
+        getattr(m, name)[:] = value[0]
+    mujoco.mj_setConst(m, robot.data)
 
 
 def latency_steps(latency: np.ndarray, timestep: float) -> np.ndarray:

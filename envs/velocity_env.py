@@ -20,13 +20,14 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from envs.humanoid_batch import FEET, OBSERVED
+from envs.humanoid_batch import FEET
 from envs.humanoid_vec_env import HumanoidVecEnv
 from envs.tracking_task import CONTROLLED, projected_gravity
 from envs.velocity_task import (
     DEFAULT_POSE,
     FeetState,
     VelocityConfig,
+    actor_observation,
     heading_velocity,
     joint_targets,
     reward_terms,
@@ -134,15 +135,9 @@ class VelocityEnv(HumanoidVecEnv):
 
     def _observe(self, s: dict[str, np.ndarray]) -> TensorDict:
         sim = self.sim
-        parts = [
-            self.command,
-            sim.joint_pos[:, OBSERVED] - DEFAULT_POSE[OBSERVED],
-            sim.joint_vel[:, OBSERVED],
-            self.action,
-        ]
-        if self.task.actor_imu:
-            parts += [sim.imu_gyro, projected_gravity(sim.imu_quat)]
-        actor = np.concatenate(parts, axis=-1).astype(np.float32)
+        actor = actor_observation(
+            self.task, self.command, sim.joint_pos, sim.joint_vel, self.action, sim.imu_gyro, sim.imu_quat
+        )
         privileged = np.concatenate(
             [
                 s["torso_lin_vel"],

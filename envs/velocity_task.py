@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from envs.humanoid_batch import OBSERVED
 from envs.randomization import Randomization
-from envs.tracking_task import CONTROLLED
+from envs.tracking_task import CONTROLLED, projected_gravity
 from handroid_data.errors import HandroidError
 from handroid_data.rotations import quat_apply_inverse, yaw_quat
 from handroid_data.spec import SPEC
@@ -122,6 +123,30 @@ class VelocityConfig:
             **{k: v for k, v in raw.items() if k not in nested},
             **{k: c(**tup(raw[k])) for k, c in nested.items() if k in raw},
         )
+
+
+def actor_observation(
+    cfg: VelocityConfig,
+    command: np.ndarray,
+    joint_pos: np.ndarray,
+    joint_vel: np.ndarray,
+    previous_action: np.ndarray,
+    imu_gyro: np.ndarray,
+    imu_quat: np.ndarray,
+) -> np.ndarray:
+    """The actor's observation (N, D) float32: the command (3), the 25 active joints' positions
+    relative to the default pose (rad / m) and velocities, the previous action (9) and, with
+    ``cfg.actor_imu``, the torso IMU's angular velocity (rad/s, sensor frame) and projected
+    gravity. ``joint_pos`` / ``joint_vel`` (N, 27) in spec order."""
+    parts = [
+        command,
+        joint_pos[:, OBSERVED] - DEFAULT_POSE[OBSERVED],
+        joint_vel[:, OBSERVED],
+        previous_action,
+    ]
+    if cfg.actor_imu:
+        parts += [imu_gyro, projected_gravity(imu_quat)]
+    return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
 def sample_commands(rng: np.random.Generator, cfg: VelocityCommands, n: int) -> np.ndarray:

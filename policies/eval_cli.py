@@ -1,5 +1,6 @@
 """``handroid eval``: grasp controllers on held-out object poses (``grasp``), tracking policies on
-randomised held-out episodes beside open-loop playback (``track``)."""
+randomised held-out episodes beside open-loop playback (``track``), velocity policies under
+constant commands (``velocity``)."""
 
 from __future__ import annotations
 
@@ -51,6 +52,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=_eval_track)
 
+    v = sub.add_parser("velocity", help="a velocity policy under constant commands on randomised episodes")
+    v.add_argument("--policy", type=Path, required=True, help="policy folder (handroid train velocity --out)")
+    v.add_argument(
+        "--commands",
+        default="0.2,0,0",
+        help='commands "vx,vy,wz;..." (m/s, m/s, rad/s; heading frame), each run --episodes times',
+    )
+    v.add_argument("--episodes", type=int, default=5, help="episodes per command")
+    v.add_argument("--seconds", type=float, default=20.0, help="episode length (s)")
+    v.add_argument("--seed", type=int, default=0, help="evaluation seed (streams disjoint from training's)")
+    v.add_argument("--nominal", action="store_true", help="nominal physics instead of the training's ranges")
+    v.add_argument("--pushes", action="store_true", help="kick the torso as in training (default: no pushes)")
+    v.add_argument("--record", action="store_true", help="write each rollout as an MCAP episode")
+    v.add_argument("--out", type=Path, required=True)
+    v.set_defaults(run=_eval_velocity)
+
 
 def _eval(args: argparse.Namespace) -> int:
     from envs.objects import object_keys
@@ -100,4 +117,32 @@ def _eval_track(args: argparse.Namespace) -> int:
     )
     print(results_table(payload))
     print(f"wrote {args.out / 'results.json'}, results.md, joints.png, hip_path.png")
+    return 0
+
+
+def _eval_velocity(args: argparse.Namespace) -> int:
+    import torch
+
+    from envs.randomization import Randomization
+    from handroid_data.errors import HandroidError
+    from policies.velocity.evaluate import evaluate_velocity, parse_commands, results_table
+
+    if args.episodes < 1 or not args.seconds > 0:
+        raise HandroidError(
+            f"--episodes, --seconds: expected >= 1 and > 0, got {args.episodes}, {args.seconds}"
+        )
+    torch.set_num_threads(1)  # one robot, a small MLP: threads only contend
+    payload = evaluate_velocity(
+        args.policy,
+        parse_commands(args.commands),
+        args.episodes,
+        args.seconds,
+        args.seed,
+        args.out,
+        Randomization.none() if args.nominal else None,
+        args.pushes,
+        args.record,
+    )
+    print(results_table(payload))
+    print(f"wrote {args.out / 'results.json'}, velocity.png")
     return 0

@@ -41,6 +41,10 @@ class TrainingError(HandroidError):
     """Raised for training inputs that cannot work (bad sizes, a resume that does not match)."""
 
 
+class PolicyFolderError(HandroidError):
+    """Raised for a policy folder that is missing files or whose files do not fit together."""
+
+
 @dataclass(frozen=True)
 class PPOSettings:
     """rsl-rl PPO settings (sizes chosen for 2 CPU cores).
@@ -184,6 +188,25 @@ def build_actor(actor_cfg: dict, obs_dim: int, num_actions: int, state_dict: dic
     actor = actor_class(dummy, {"actor": ["policy"]}, "actor", num_actions, **cfg)
     actor.load_state_dict(state_dict)
     return actor
+
+
+def load_actor(path: Path) -> torch.nn.Module:
+    """The actor saved in ``path`` (a run's ``policy.pt``), in evaluation mode."""
+    try:
+        saved = torch.load(path, map_location="cpu", weights_only=True)
+        actor = build_actor(saved["actor"], saved["obs_dim"], saved["num_actions"], saved["state_dict"])
+    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
+        raise PolicyFolderError(f"{path}: not a trained policy's weights ({exc})") from None
+    return actor.eval()
+
+
+def run_actor(actor: torch.nn.Module, observation: np.ndarray) -> np.ndarray:
+    """The actor's action (the Gaussian's mean) for ``observation`` (B, D) float32, as (B, A)."""
+    from tensordict import TensorDict
+
+    obs = TensorDict({"policy": torch.from_numpy(observation)}, batch_size=[len(observation)])
+    with torch.inference_mode():
+        return actor(obs).numpy().astype(np.float64)
 
 
 def export_policy(checkpoint: Path, out: Path) -> Path:

@@ -25,9 +25,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from envs.humanoid_batch import nominal_physics, scaled_physics
-from envs.randomization import Randomization
-from envs.scenes import load_model
+from envs.randomization import Randomization, randomize
 from envs.sim_robot import SimRobot
 from envs.tracking_task import CONTROLLED
 from handroid_data.reference_motion import ReferenceMotion, robot_root_joint, start_qpos
@@ -61,22 +59,6 @@ class EpisodeResult:
         for k in ("times", "joint_pos", "anchor_path"):
             d.pop(k)
         return d
-
-
-def randomize(robot: SimRobot, rng: np.random.Generator, r: Randomization) -> None:
-    """Draw ``robot``'s physics from ``r`` (as the batched env draws each episode's)."""
-    m = robot.model
-    fields = scaled_physics(
-        nominal_physics(load_model(robot.scene)),  # scaled from the scene's values, not the robot's
-        m.geom("floor").id,
-        rng.uniform(*r.friction, size=1),
-        rng.uniform(*r.mass_scale, size=(1, m.nbody)),
-        rng.uniform(*r.gain_scale, size=(1, 27)),
-        rng.uniform(*r.torque_scale, size=(1, 27)),
-    )
-    for name, value in fields.items():
-        getattr(m, name)[:] = value[0]
-    mujoco.mj_setConst(m, robot.data)
 
 
 def open_recording(path: Path, task: str, source: str = "policy", seed: int | None = None):

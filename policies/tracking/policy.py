@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tensordict import TensorDict
 
 from envs.robot import RobotState
 from envs.tracking_task import (
@@ -27,14 +26,9 @@ from envs.tracking_task import (
     actor_observation,
     joint_targets,
 )
-from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion
-from policies.rl_training import CONFIG_FILE, POLICY_FILE, build_actor
+from policies.rl_training import CONFIG_FILE, POLICY_FILE, PolicyFolderError, load_actor, run_actor
 from policies.tracking.training import REFERENCE_FILE, saved_task
-
-
-class PolicyFolderError(HandroidError):
-    """Raised for a policy folder that is missing files or does not fit the reference."""
 
 
 def task_overrides(path: Path, base: TrackingConfig | None = None) -> TrackingConfig:
@@ -97,23 +91,11 @@ class TrackingPolicy:
         except (json.JSONDecodeError, KeyError, TypeError) as exc:
             raise PolicyFolderError(f"{folder / CONFIG_FILE}: field 'task': unreadable ({exc})") from None
         return cls(
-            _load_actor(folder / POLICY_FILE), task, ReferenceMotion.load(folder / REFERENCE_FILE), folder
+            load_actor(folder / POLICY_FILE), task, ReferenceMotion.load(folder / REFERENCE_FILE), folder
         )
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
-        obs = TensorDict({"policy": torch.from_numpy(observation)}, batch_size=[len(observation)])
-        with torch.inference_mode():
-            return self.actor(obs).numpy().astype(np.float64)
-
-
-def _load_actor(path: Path) -> torch.nn.Module:
-    """The rsl-rl actor saved in ``path`` (see :mod:`policies.tracking.training`)."""
-    try:
-        saved = torch.load(path, map_location="cpu", weights_only=True)
-        actor = build_actor(saved["actor"], saved["obs_dim"], saved["num_actions"], saved["state_dict"])
-    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
-        raise PolicyFolderError(f"{path}: not a tracking policy's weights ({exc})") from None
-    return actor.eval()
+        return run_actor(self.actor, observation)
 
 
 class TrackingController:

@@ -1,0 +1,80 @@
+"""A trained velocity policy folder, loaded for deployment, and the controller that runs it on
+any :class:`envs.robot.Robot`.
+
+The folder (written by :mod:`policies.velocity.training`) holds ``policy.pt`` (the actor) and
+``config.json`` (the task it was trained with). :class:`VelocityController` builds the
+observation with the batched env's function (:func:`envs.velocity_task.actor_observation`) from
+what the robot measures (joint encoders, the torso IMU), so a policy trained there runs here
+unchanged.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from envs.robot import RobotState
+from envs.velocity_task import VelocityConfig, actor_observation, joint_targets
+from policies.rl_training import CONFIG_FILE, POLICY_FILE, PolicyFolderError, load_actor, run_actor
+from policies.velocity.training import saved_task
+
+
+@dataclass
+class VelocityPolicy:
+    """The actor (observation (1, D) float32 -> action (1, 9): the Gaussian's mean) and its task."""
+
+    actor: torch.nn.Module
+    task: VelocityConfig
+    folder: Path
+
+    @classmethod
+    def load(cls, folder: str | Path) -> VelocityPolicy:
+        folder = Path(folder)
+        for name in (POLICY_FILE, CONFIG_FILE):
+            if not (folder / name).is_file():
+                raise PolicyFolderError(
+                    f"{folder}: not a velocity policy folder: {name} is missing "
+                    f"(expected {POLICY_FILE} and {CONFIG_FILE}, as `handroid train velocity` writes them)"
+                )
+        try:
+            task = saved_task(folder)
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise PolicyFolderError(
+                f"{folder / CONFIG_FILE}: field 'task': not a velocity task ({type(exc).__name__}: {exc})"
+            ) from None
+        return cls(load_actor(folder / POLICY_FILE), task, folder)
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        return run_actor(self.actor, observation)
+
+
+class VelocityController:
+    """Runs ``policy`` on one robot. Set :attr:`command` (vx, vy m/s in the heading frame, yaw
+    rate rad/s) at any time; call :meth:`reset` at the start, then :meth:`targets` once per
+    control period with the state measured now: it returns the 27 joint targets."""
+
+    def __init__(self, policy: VelocityPolicy) -> None:
+        self.policy = policy
+        self.command = np.zeros(3)
+        self.action = np.zeros((1, 9))
+
+    def reset(self, state: RobotState | None = None) -> None:
+        self.action[:] = 0.0
+
+    def targets(self, state: RobotState) -> np.ndarray:
+        imu = state.imu["torso"]
+        obs = actor_observation(
+            self.policy.task,
+            self.command[None],
+            state.position[None],
+            state.velocity[None],
+            self.action,
+            imu.angular_velocity[None],
+            imu.quat[None],
+        )
+        self.action = self.policy(obs)
+        return joint_targets(self.policy.task, self.action)[0]
