@@ -67,10 +67,15 @@ def canonical_hand_frame(keypoints: np.ndarray, side: str = "right") -> np.ndarr
     w, index, middle, little = (keypoints[i] for i in (WRIST, INDEX_MCP, MIDDLE_MCP, LITTLE_MCP))
     z = middle - w
     z = z / np.linalg.norm(z)
-    normal = np.cross(index - w, little - w) if side == "right" else np.cross(little - w, index - w)
+    normal = _cross(index - w, little - w) if side == "right" else _cross(little - w, index - w)
     x = normal - normal.dot(z) * z
     x = x / np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    return np.column_stack([x, _cross(z, x), z])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for two 3-vectors (np.cross costs 20 us, a tenth of a retargeting frame)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 class HandSource(ABC):

@@ -4,7 +4,10 @@ Each tick: take the newest operator frame; if it is fresh and valid, retarget th
 (with an arm) map the wrist and solve the arm IK; send the targets; step the robot; log every
 canonical topic. A missing, invalid or stale frame (older than ``stale_after`` s), or a lost
 connection, holds the last command and is counted; the transitions are logged as
-``tracking_lost`` / ``tracking_resumed`` events.
+``tracking_lost`` / ``tracking_resumed`` events. Hand commands never move a joint faster than
+its servo's velocity limit (:func:`~recorders.command_filter.speed_limited`; the ticks where
+that cut a command are counted). The summary line and the ``end`` event give the retargeting
+residual per group (:data:`~recorders.retargeting.RESIDUAL_GROUPS`, robot scale, mm).
 
 Clock: with ``realtime`` the loop sleeps to the tick times and reads the wall clock (late
 ticks are counted); without it (simulation with a recorded or scripted operator) it runs as
@@ -24,8 +27,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from envs.robot import Robot, RobotState
+from recorders.command_filter import servo_speed_limits, speed_limited
 from recorders.operator_frame import HandSource, OperatorFrame
-from recorders.retargeting import Retargeter
+from recorders.retargeting import RESIDUAL_GROUPS, Retargeter
 from recorders.wrist_mapping import WristMapper
 
 TickHook = Callable[[float, RobotState, object], None]
@@ -37,26 +41,33 @@ class TeleopStats:
     late_ticks: int = 0  # ticks that started more than one period late (realtime only)
     held_ticks: int = 0  # ticks without a fresh valid frame: the last command was held
     tracking_losses: int = 0
+    speed_limited_ticks: int = 0  # ticks where a hand command was cut to the servos' speed
     interrupted: bool = False
     retarget_ms: list[float] = field(default_factory=list)
     tick_ms: list[float] = field(default_factory=list)
-    residual_mm: list[float] = field(default_factory=list)
+    residual_mm: list[dict[str, float]] = field(default_factory=list)  # per group, per retargeted tick
     wall_s: float = 0.0
 
     def summary(self) -> dict[str, float]:
         def pct(values: list[float], q: float) -> float:
             return float(np.percentile(values, q)) if values else float("nan")
 
+        def mean(group: str) -> float:
+            values = [r[group] for r in self.residual_mm if np.isfinite(r[group])]
+            return float(np.mean(values)) if values else float("nan")
+
         return {
             "ticks": self.ticks,
             "late_ticks": self.late_ticks,
             "held_ticks": self.held_ticks,
             "tracking_losses": self.tracking_losses,
+            "speed_limited_ticks": self.speed_limited_ticks,
             "retarget_ms_median": pct(self.retarget_ms, 50),
             "retarget_ms_p99": pct(self.retarget_ms, 99),
             "tick_ms_median": pct(self.tick_ms, 50),
             "tick_ms_p99": pct(self.tick_ms, 99),
-            "residual_mm_mean": float(np.mean(self.residual_mm)) if self.residual_mm else float("nan"),
+            **{f"residual_mm_{g}": mean(g) for g in RESIDUAL_GROUPS},
+            "pinch_ticks": sum(1 for r in self.residual_mm if np.isfinite(r["pinch"])),
             "ticks_per_s": self.ticks / self.wall_s if self.wall_s > 0 else float("nan"),
         }
 
@@ -66,7 +77,10 @@ class TeleopStats:
             f"{s['ticks']} ticks ({s['ticks_per_s']:.0f}/s), {s['late_ticks']} late, {s['held_ticks']} held "
             f"({s['tracking_losses']} tracking losses); retargeting {s['retarget_ms_median']:.2f} ms median, "
             f"{s['retarget_ms_p99']:.2f} ms p99; loop {s['tick_ms_median']:.2f} ms/tick median, "
-            f"{s['tick_ms_p99']:.2f} ms p99; fingertip-vector residual {s['residual_mm_mean']:.1f} mm mean"
+            f"{s['tick_ms_p99']:.2f} ms p99; {s['speed_limited_ticks']} ticks cut to the servos' speed; "
+            f"residual (robot scale, mean) fingers {s['residual_mm_fingers']:.1f} mm, finger pairs "
+            f"{s['residual_mm_finger_pairs']:.1f} mm, thumb {s['residual_mm_thumb']:.1f} mm, pinches "
+            + (f"{s['residual_mm_pinch']:.1f} mm ({s['pinch_ticks']} ticks)" if s["pinch_ticks"] else "none")
             + ("; interrupted" if self.interrupted else "")
         )
 
@@ -92,6 +106,7 @@ class TeleopLoop:
             writer,
         )
         self.period = 1.0 / rate_hz
+        self.speed_limits = servo_speed_limits()  # rad/s (m/s for the slides), spec order
         self.realtime, self.stale_after, self.on_tick = realtime, stale_after, on_tick
         self.stats = TeleopStats()
 
@@ -134,7 +149,10 @@ class TeleopLoop:
                     self._log_operator(now, frame)
                     last_frame_t = frame.t
                 if fresh:
-                    hand_cmd, arm_cmd = self._follow(now, frame, state, arm_cmd)
+                    wanted, arm_cmd = self._follow(now, frame, state, arm_cmd)
+                    limited = speed_limited(hand_cmd, wanted, self.speed_limits, self.period)
+                    st.speed_limited_ticks += int(not np.array_equal(limited, wanted))
+                    hand_cmd = limited
                     if not tracking and st.ticks > 0:
                         self._event(now, "tracking_resumed")
                     tracking = True
@@ -202,7 +220,9 @@ class TeleopLoop:
 
     def _end_fields(self) -> dict:
         s = self.stats.summary()
-        return {k: s[k] for k in ("ticks", "late_ticks", "held_ticks", "tracking_losses")}
+        keys = ("ticks", "late_ticks", "held_ticks", "tracking_losses", "speed_limited_ticks", "pinch_ticks")
+        residual = {f"residual_mm_{g}": s[f"residual_mm_{g}"] for g in RESIDUAL_GROUPS}
+        return {**{k: s[k] for k in keys}, **{k: round(v, 2) for k, v in residual.items() if np.isfinite(v)}}
 
     def _event(self, t: float, kind: str, **fields) -> None:
         if self.writer is not None:

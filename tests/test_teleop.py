@@ -65,6 +65,27 @@ def test_replay_of_the_recorded_hand_motion_end_to_end(tmp_path):
     np.testing.assert_allclose(keypoints[10], np.load(HUMAN_HAND)[10], atol=1e-6)
     kinds = [e["kind"] for e in reader.events()]
     assert kinds[0] == "start" and kinds[-1] == "end" and "engage" in kinds
+    limits = np.array([j.drive.velocity_limit for j in SPEC.joints])
+    assert np.all(np.abs(np.diff(commands, axis=0)) <= limits / 30.0 + 1e-9)  # the servos can follow
+    end = reader.events()[-1]
+    for group in ("fingers", "finger_pairs", "thumb", "pinch"):
+        assert 0.0 <= end[f"residual_mm_{group}"] < 60.0, end  # robot-scale mm, per group
+    assert end["pinch_ticks"] > 20 and end["speed_limited_ticks"] == stats.speed_limited_ticks
+    assert "residual (robot scale, mean) fingers" in stats.line() and "pinches" in stats.line()
+
+
+def test_still_noisy_open_hand_replayed_through_the_teleop_loop(tmp_path):
+    """Issue 20's first report: an open hand held still with 1.5 mm keypoint noise, replayed to
+    the simulated hand on the arm, moved the index flexion by 0.3-1.4 rad per tick (p95)."""
+    rng = np.random.default_rng(0)
+    open_hand = hand_keypoints(HandPose(closure=(0.0,) * 5, spread=0.3))
+    path = tmp_path / "still.npz"
+    np.savez(path, keypoints=open_hand + rng.normal(0.0, 0.0015, (60, 21, 3)))
+    reader, stats = _record(tmp_path, ReplaySource(path))
+    _, commands = reader.joint_commands()[:2]
+    active = [SPEC.index(n) for n in SPEC.embodiment("hand").active]
+    change = np.abs(np.diff(commands[30:, active], axis=0))  # the second second
+    assert np.percentile(change, 95, axis=0).max() <= 0.02, np.percentile(change, 95, axis=0)
 
 
 def _avp_frame(t: float):
