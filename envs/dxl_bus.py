@@ -232,17 +232,31 @@ class DynamixelBus:
             self.port.is_using = False
         return bytes(buf)
 
-    def cycle_bytes(self, fast: bool) -> int:
-        """Bytes on the wire for one period: the sync write of goals, the read and its answers."""
+    def read_block(self, device_id: int, address: int, length: int) -> bytes | None:
+        """``length`` bytes from ``address`` of one device (one read instruction), or ``None``
+        when it does not answer or answers with an error."""
+        with self.lock:
+            self.port.ser.reset_input_buffer()
+            if self.packets.readTx(self.port, device_id, address, length) != COMM_SUCCESS:
+                return None
+            raw = self._receive(11 + length)
+        for packet in PacketReader().feed(raw):
+            if packet.is_status and packet.servo_id == device_id and len(packet.params) == length:
+                return None if packet.error & 0x7F else packet.params
+        return None
+
+    def cycle_bytes(self, fast: bool, imu: bool = False) -> int:
+        """Bytes on the wire for one period: the sync write of goals, the read and its answers
+        (and the read of the torso IMU's block)."""
         n, length = len(self.ids), dm.STATE_BLOCK[1]
         write = 14 + 5 * n
         read = 14 + n
         answers = (10 + (length + 4) * n) if fast else n * (11 + length)
-        return write + read + answers
+        return write + read + answers + ((14 + 11 + dm.IMU_BLOCK_SIZE) if imu else 0)
 
-    def cycle_seconds(self, fast: bool) -> float:
+    def cycle_seconds(self, fast: bool, imu: bool = False) -> float:
         """Bus time (s) of one period's packets at this baud rate (return delay 0)."""
-        return wire_seconds(self.cycle_bytes(fast), self.baud)
+        return wire_seconds(self.cycle_bytes(fast, imu), self.baud)
 
 
 def _sync_rows(raw: bytes, length: int) -> dict[int, tuple[bytes, int]]:

@@ -9,6 +9,11 @@ Control Table"); the three models share every address used here. Differences tha
 * Position: 4096 pulses per turn, 2048 at the servo's centre; velocity: 0.229 rev/min per unit;
   profile velocity: the same unit; temperature: 1 degC per unit.
 
+The mainboard (the paper's ESP32 board that also carries the torso IMU) is modelled as one
+more device on the bus, as ROBOTIS' OpenCR exposes its IMU: ID 200, a project-defined model
+number, and one 40-byte block per IMU (:data:`IMU_BLOCKS`); the backend reads the torso's
+block each period when the device answers at connect.
+
 Effort is estimated from current with the datasheet's stall point (torque proportional to
 current through the origin: ``tau = I * stall_torque / stall_current``), or from load as a
 fraction of the stall torque; the emulator uses the same relation the other way, so a round
@@ -141,3 +146,14 @@ def to_signed(value: int, size: int) -> int:
     """Two's-complement value of an unsigned ``size``-byte register value."""
     bits = 8 * size
     return value - (1 << bits) if value >= 1 << (bits - 1) else value
+
+
+# --- the mainboard's IMUs, as a Protocol 2.0 device ---------------------------------------------
+MAINBOARD_ID = 200
+MAINBOARD_MODEL_NUMBER = 0x4844  # project-defined: the Handroid mainboard firmware
+IMU_BLOCKS = {"torso": 128, "m3_tip": 168, "m4_tip": 208}
+"""IMU name -> address of its 40-byte block: orientation quaternion w, x, y, z (sensor to world),
+angular velocity x, y, z (rad/s, sensor frame), specific force x, y, z (m/s^2, sensor frame),
+each a little-endian float32."""
+IMU_BLOCK_SIZE = 40
+MAINBOARD_TABLE_SIZE = 248

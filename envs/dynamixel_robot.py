@@ -12,6 +12,8 @@ wrong servo by ID and joint); then, with torque off: return delay 0, operating m
 control; extended position for the two slides, whose pinions turn 1.5 turns over the travel),
 position limits from the joint limits, the model's position P/D gains, a profile velocity at
 the spec's velocity limit, and the servos' own Bus Watchdog (a backstop if this process dies).
+If the mainboard answers at ID 200, its torso IMU is read after the servos each period
+(``RobotState.imu["torso"]``, what the RL policies observe).
 Torque then goes on with every servo holding where it is. The embodiment is read from the two
 slides (both retracted: humanoid; both extended: hand) unless given.
 
@@ -33,7 +35,7 @@ import numpy as np
 from envs import dxl_models as dm
 from envs.dxl_bus import BusError, DynamixelBus, StateBlock, servo_label
 from envs.dxl_calibration import Calibration
-from envs.robot import Robot, RobotState, check_targets
+from envs.robot import ImuReading, Robot, RobotState, check_targets
 from envs.robot_safety import CommandFilter, SafetyEvent, SafetyLimits, SafetyMonitor, SafetyStop
 from handroid_data.spec import SLIDE_TRAVEL, SPEC, EmbodimentName, JointType
 
@@ -57,6 +59,8 @@ class DynamixelConfig:
         embodiment: ``"hand"`` / ``"humanoid"``; ``None``: read from the slides.
         fast_read: Fast Sync Read; ``None``: when every servo's firmware has it.
         servo_watchdog_s: The servos' Bus Watchdog, s (20 ms units; 0: off).
+        mainboard: Read the torso IMU from the mainboard (ID 200) each period, when it answers
+            at connect (:mod:`envs.dxl_models`).
         torque_off_on_close: Turn torque off at :meth:`DynamixelRobot.close`.
         realtime: ``step`` waits for the period to end (off only for throughput measurements).
     """
@@ -69,6 +73,7 @@ class DynamixelConfig:
     fast_read: bool | None = None
     servo_watchdog_s: float = 0.5
     safety: SafetyLimits = field(default_factory=SafetyLimits)
+    mainboard: bool = True
     torque_off_on_close: bool = True
     realtime: bool = True
 
@@ -113,6 +118,9 @@ class DynamixelRobot(Robot):
         self._previous_sigint = None
         self._thread: threading.Thread | None = None
         self.fast_read = False
+        self.has_imu = False
+        self._imu: ImuReading | None = None
+        self._servo_watchdog_on = False
         self.connect()
 
     # --- connect ----------------------------------------------------------------------
@@ -122,6 +130,8 @@ class DynamixelRobot(Robot):
         self.bus.open()
         try:
             firmware = check_servos(self.bus)
+            board = self.bus.ping(dm.MAINBOARD_ID, tries=1) if cfg.mainboard else None
+            self.has_imu = board is not None and board[0] == dm.MAINBOARD_MODEL_NUMBER
             self.fast_read = (
                 cfg.fast_read if cfg.fast_read is not None else min(firmware) >= dm.FAST_SYNC_READ_FIRMWARE
             )
@@ -133,6 +143,11 @@ class DynamixelRobot(Robot):
                     f"{cfg.port}: {servo_label(block.first_missing)} does not answer the state read"
                 )
             self._t0 = time.perf_counter()
+            self._imu = self._read_imu()
+            if self.has_imu and self._imu is None:
+                raise ConnectError(
+                    f"{cfg.port}: the mainboard (ID {dm.MAINBOARD_ID}) does not answer the IMU read"
+                )
             self._state = self._decode(block, None, 0.0)
             self._embodiment = cfg.embodiment or self._embodiment_from_slides(self._state.position)
             SPEC.embodiment(self._embodiment)
@@ -216,6 +231,10 @@ class DynamixelRobot(Robot):
         self._deliver()
         self._raise_if_tripped()
         now = time.perf_counter()
+        if not self._servo_watchdog_on and self.config.servo_watchdog_s > 0:
+            units = max(1, min(127, round(self.config.servo_watchdog_s / dm.WATCHDOG_UNIT)))
+            self.bus.sync_write(dm.BUS_WATCHDOG, 1, np.full(len(SPEC.joints), units))
+            self._servo_watchdog_on = True
         sent, events = self.filter(self._target, self._sent, now - self._t0)
         self._emit(events)
         try:
@@ -230,13 +249,19 @@ class DynamixelRobot(Robot):
                 time.sleep(delay)
         read = time.perf_counter()
         block = self.bus.read_state(self.fast_read)
+        imu = self._read_imu() if block.ok.all() else None  # a bad period already: no second timeout
+        imu_ok = imu is not None or not self.has_imu or not block.ok.all()
+        self._imu = imu if imu is not None else self._imu
         done = time.perf_counter()
         self._account(now, written, read, done)
         state = self._decode(block, self._state, done - self._t0)
         self._state = state
         temperature = block.temperature.astype(float)
-        late = (done - now) - 2.0 * self.control_dt  # write to answer, longer than two periods
-        checks = self.monitor.check(state.time, block.ok, block.alert, temperature, block.first_missing, late)
+        # write to answer longer than two periods (in real time; a throughput run has no period)
+        late = (done - now) - 2.0 * self.control_dt if self.config.realtime else 0.0
+        checks = self.monitor.check(
+            state.time, block.ok, block.alert, temperature, block.first_missing, late, imu_ok
+        )
         self._emit(checks)
         self._deliver()
         self._raise_if_tripped()
@@ -362,7 +387,18 @@ class DynamixelRobot(Robot):
             position=position,
             velocity=velocity,
             effort=effort,
+            imu={} if self._imu is None else {"torso": self._imu},
         )
+
+    def _read_imu(self) -> ImuReading | None:
+        """The torso IMU from the mainboard's block, or ``None`` (no mainboard, or no answer)."""
+        if not self.has_imu:
+            return None
+        raw = self.bus.read_block(dm.MAINBOARD_ID, dm.IMU_BLOCKS["torso"], dm.IMU_BLOCK_SIZE)
+        if raw is None:
+            return None
+        v = np.frombuffer(raw, dtype="<f4").astype(float)
+        return ImuReading(quat=v[0:4], angular_velocity=v[4:7], linear_acceleration=v[7:10])
 
     def temperatures(self) -> np.ndarray:
         """Present temperature (degC, 27) of every servo (one read each)."""

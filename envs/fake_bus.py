@@ -4,7 +4,7 @@
 any Dynamixel host (the Dynamixel SDK, so this project's backend, lerobot, the Dynamixel
 Wizard) opens that path as it would a U2D2 and finds the spec's servo IDs and models with
 the X-series control table (:mod:`envs.fake_servo`), moving the MuJoCo scene
-(:mod:`envs.fake_bus_physics`).
+(:mod:`envs.fake_bus_physics`), and the mainboard's IMUs at ID 200 (:mod:`envs.fake_mainboard`).
 
 Instructions answered: ping (and broadcast ping), read, write, reboot, sync read, fast sync
 read, sync write; an unknown instruction gets an Instruction Error status. Status packets
@@ -49,6 +49,7 @@ import numpy as np
 from envs import dxl_models as dm
 from envs import dxl_protocol as p
 from envs.fake_bus_physics import Mounting, ServoPhysics
+from envs.fake_mainboard import EmulatedMainboard
 from envs.fake_servo import EmulatedServo
 from handroid_data.errors import HandroidError
 from handroid_data.spec import SPEC
@@ -85,9 +86,10 @@ class FakeBus:
         if baud not in dm.BAUD_CODES:
             raise FakeBusError(f"--baud: expected one of {sorted(dm.BAUD_CODES)}, got {baud}")
         self.servos = [EmulatedServo(j.servo_id, dm.servo_model(j.actuator), baud) for j in SPEC.joints]
-        self.by_id = {s.servo_id: s for s in self.servos}
         self.index = {s.servo_id: i for i, s in enumerate(self.servos)}
         self.physics = ServoPhysics(scene, self.servos, mounting)
+        self.mainboard = EmulatedMainboard(baud)
+        self.by_id = {s.servo_id: s for s in [*self.servos, self.mainboard]}
         self.scene = scene
         self.faults = Faults()
         self.counters = BusCounters()
@@ -114,6 +116,8 @@ class FakeBus:
         end = start + p.wire_seconds(packet.size, self.servos[0].baud)
         self.bus_free_at = end
         self.physics.advance(now)
+        if packet.servo_id == dm.MAINBOARD_ID:
+            self.mainboard.publish(self.physics.robot.read_state().imu)
         replies = self._replies(packet, end)
         out = []
         t = end
@@ -213,16 +217,18 @@ class FakeBus:
 
     # --- faults and the console -------------------------------------------------------------
 
-    def _ids(self, text: str) -> list[int]:
+    def _ids(self, text: str, servos_only: bool = False) -> list[int]:
         try:
             ids = [int(x) for x in text.split(",")]
         except ValueError:
             raise FakeBusError(f"servo IDs: expected integers like 3 or 3,12, got {text!r}") from None
-        unknown = [i for i in ids if i not in self.by_id]
+        known = self.index if servos_only else self.by_id
+        unknown = [i for i in ids if i not in known]
         if unknown:
-            raise FakeBusError(
-                f"servo IDs: {unknown} not on this bus (IDs {min(self.by_id)}..{max(self.by_id)})"
+            where = f"IDs {min(self.index)}..{max(self.index)}" + (
+                "" if servos_only else f", {dm.MAINBOARD_ID}"
             )
+            raise FakeBusError(f"servo IDs: {unknown} not on this bus ({where})")
         return ids
 
     def command(self, line: str) -> str:
@@ -239,9 +245,9 @@ class FakeBus:
             elif cmd == "crc" and len(args) == 1 and 0.0 <= float(args[0]) <= 1.0:
                 self.faults.crc_rate = float(args[0])
             elif cmd == "heat" and len(args) == 2:
-                self.physics.heat_fault[self.index[self._ids(args[0])[0]]] = float(args[1])
+                self.physics.heat_fault[self.index[self._ids(args[0], True)[0]]] = float(args[1])
             elif cmd == "temperature" and len(args) == 2:
-                servo = self.by_id[self._ids(args[0])[0]]
+                servo = self.by_id[self._ids(args[0], True)[0]]
                 servo.temperature = float(args[1])
                 self.physics.set_temperature(self.index[servo.servo_id], float(args[1]))
             elif cmd == "latency" and len(args) == 1 and float(args[0]) >= 0.0:
@@ -250,9 +256,9 @@ class FakeBus:
                 self.faults = Faults()
                 self.physics.heat_fault[:] = 0.0
             elif cmd == "model" and len(args) == 2:
-                self.by_id[self._ids(args[0])[0]]._set(dm.MODEL_NUMBER, 2, int(args[1]))
+                self.by_id[self._ids(args[0], True)[0]]._set(dm.MODEL_NUMBER, 2, int(args[1]))
             elif cmd == "nudge" and len(args) == 2:
-                self.physics.nudge(self.index[self._ids(args[0])[0]], float(args[1]))
+                self.physics.nudge(self.index[self._ids(args[0], True)[0]], float(args[1]))
             elif cmd == "status" and not args:
                 return json.dumps(self.status())
             else:

@@ -138,17 +138,21 @@ class SafetyMonitor:
         temperature: np.ndarray,
         first_missing: int | None,
         late_s: float = 0.0,
+        imu_ok: bool = True,
     ) -> list[SafetyEvent]:
         """``ok``/``alert`` (27,) bool, ``temperature`` (27,) degC for the servos that answered;
         ``late_s``: how much later than one period the reading came (> 0: a late answer,
-        which counts as a bad period: a state that old does not control the robot)."""
-        if not ok.all() or late_s > 0.0:
+        which counts as a bad period: a state that old does not control the robot);
+        ``imu_ok``: the mainboard's IMU answered (or is not used)."""
+        if not ok.all() or late_s > 0.0 or not imu_ok:
             self.bad_periods += 1
             self.bus_errors += 1
             index = _index_of(first_missing)
             fields = {**(servo_fields(index) if index is not None else {}), "periods": self.bad_periods}
-            what = "without an answer" if not ok.all() else "with late answers"
-            if ok.all():
+            what = "without an answer" if not (ok.all() and imu_ok) else "with late answers"
+            if ok.all() and not imu_ok:
+                fields["device"] = "mainboard IMU (ID 200)"
+            elif ok.all():
                 fields["late_s"] = round(late_s, 4)
             if self.bad_periods >= self.limits.bus_error_periods:
                 fields["detail"] = f"{self.bad_periods} periods in a row {what}"

@@ -46,6 +46,7 @@ EVENT_KINDS: tuple[str, ...] = (
     "engage",  # teleop: the operator took control of the arm
     "tracking_lost",  # teleop: no fresh valid operator frame; the command is held (field "reason")
     "tracking_resumed",
+    "safety",  # hardware backend: torque off / held command / clamp (fields action, reason, servo_id, joint)
 )
 METADATA_NAME = "handroid"
 """Name of the MCAP metadata record that describes the episode."""
@@ -285,9 +286,11 @@ def imu_msg(
 
 
 def event_level(kind: str, fields: dict[str, Any]) -> str:
-    """``WARN`` for a failure (``success: false``) or lost teleop tracking, else ``INFO``."""
+    """``WARN`` for a failure (``success: false``), lost teleop tracking, or a safety action
+    other than a clamp or the torque off of a normal close; else ``INFO``."""
     failed = kind in ("success", "end") and fields.get("success") is False
-    return "WARN" if failed or kind == "tracking_lost" else "INFO"
+    unsafe = kind == "safety" and fields.get("action") != "clamp" and fields.get("reason") != "close"
+    return "WARN" if failed or unsafe or kind == "tracking_lost" else "INFO"
 
 
 def event_msg(t_ns: int, kind: str, fields: dict[str, Any]) -> dict[str, Any]:

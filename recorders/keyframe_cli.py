@@ -1,8 +1,9 @@
 """``handroid keyframe``: author, play and export keyframe motions (``docs/keyframes.md``).
 
 * ``edit [FILE] [--port 8080]``: the Viser keyframe editor in the browser.
-* ``play FILE --backend sim [--out DIR]``: stream the motion through the robot interface at its
-  ``rate_hz``, print whether it stayed upright, optionally record an MCAP episode into DIR.
+* ``play FILE --backend sim|dynamixel [--port PORT] [--out DIR]``: stream the motion through the
+  robot interface at its ``rate_hz``, print whether it stayed upright, optionally record an MCAP
+  episode into DIR.
 * ``export FILE --to reference|mcap|lerobot --out PATH``: a tracking reference ``.npz``, an
   MCAP episode, or a LeRobot v3 dataset.
 """
@@ -26,11 +27,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     edit.add_argument("--embodiment", choices=("humanoid", "hand"), default="humanoid", help="for a new file")
     edit.set_defaults(run=_edit)
 
-    from recorders.keyframe_playback import BACKENDS, ROOT_MODES
+    from envs.backends import add_backend_arguments
+    from recorders.keyframe_playback import ROOT_MODES
 
     play = sub.add_parser("play", help="stream a motion through the robot and record it")
     play.add_argument("file", type=Path)
-    play.add_argument("--backend", choices=sorted(BACKENDS), default="sim")
+    add_backend_arguments(play)
     play.add_argument("--out", type=Path, help="record an MCAP episode into this folder")
     play.add_argument("--lead-in", type=float, default=1.0, help="seconds to move to the first pose (1.0)")
     play.add_argument("--hold", type=float, default=1.0, help="seconds to hold the last pose (1.0)")
@@ -68,12 +70,15 @@ def _play(args: argparse.Namespace) -> int:
     motion = KeyframeMotion.load(args.file)
     if args.lead_in < 0 or args.hold < 0:
         raise HandroidError(f"--lead-in/--hold: expected seconds >= 0, got {args.lead_in} and {args.hold}")
+    hardware = {"port": args.port, "baud": args.baud, "calibration": args.calibration}
     if args.out is None:
         from recorders.keyframe_playback import make_robot, play
 
-        summary = play(
-            motion, make_robot(args.backend, motion.embodiment, motion.rate_hz), None, args.lead_in, args.hold
-        )
+        robot = make_robot(args.backend, motion.embodiment, motion.rate_hz, **hardware)
+        try:
+            summary = play(motion, robot, None, args.lead_in, args.hold)
+        finally:
+            robot.close()
         print(f"{args.file.name}: {summary.line()}")
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
@@ -82,7 +87,7 @@ def _play(args: argparse.Namespace) -> int:
     while path.exists():
         path = args.out / f"{args.file.stem}-{time.strftime('%Y%m%d-%H%M%S')}-{n}.mcap"
         n += 1
-    summary = record(motion, path, _task(args.file), args.backend, args.lead_in, args.hold)
+    summary = record(motion, path, _task(args.file), args.backend, args.lead_in, args.hold, **hardware)
     print(f"{args.file.name}: {summary.line()}; recorded {path}")
     return 0
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from envs.backends import BACKENDS as ENV_BACKENDS
 from envs.robot import Robot, RobotState
 from handroid_data.errors import HandroidError
 from recorders.keyframes import KeyframeMotion, dense_trajectory
@@ -206,15 +207,30 @@ def _sim_robot(embodiment: str, rate_hz: float) -> Robot:
     return SimRobot(SCENE_OF_EMBODIMENT[embodiment], control_hz=rate_hz)
 
 
-BACKENDS: dict[str, Callable[[str, float], Robot]] = {"sim": _sim_robot}
-"""Backend name -> factory ``(embodiment, rate_hz) -> Robot``; the hardware backend registers here."""
+BACKENDS: tuple[str, ...] = ENV_BACKENDS
+"""The backends a motion plays on (:mod:`envs.backends`)."""
 
 
-def make_robot(backend: str, embodiment: str, rate_hz: float) -> Robot:
-    """A robot of ``backend`` at its ``embodiment``'s default pose, controlled at ``rate_hz``."""
+def make_robot(
+    backend: str,
+    embodiment: str,
+    rate_hz: float,
+    port: str | None = None,
+    baud: int = 1_000_000,
+    calibration: str | os.PathLike[str] | None = None,
+) -> Robot:
+    """A robot of ``backend`` in ``embodiment``, controlled at ``rate_hz``: the simulated scene of
+    the embodiment at its default pose, or the Dynamixel bus at ``port`` (which must be in it)."""
     if backend not in BACKENDS:
         raise PlaybackError(f"backend: expected one of {sorted(BACKENDS)}, got {backend!r}")
-    return BACKENDS[backend](embodiment, rate_hz)
+    if backend == "sim":
+        if port is not None:
+            raise PlaybackError(f"--port {port}: only for --backend dynamixel")
+        return _sim_robot(embodiment, rate_hz)
+    from envs.backends import make_robot as backend_robot
+
+    cal = Path(calibration) if calibration is not None else None
+    return backend_robot(backend, SCENE_OF_EMBODIMENT[embodiment], rate_hz, port, baud, cal, embodiment)
 
 
 @dataclass(frozen=True)
@@ -249,15 +265,30 @@ def record(
     backend: str = "sim",
     lead_in_s: float = 1.0,
     hold_s: float = 1.0,
+    **hardware,
 ) -> PlaybackSummary:
-    """Play ``motion`` on ``backend`` and record the episode to the MCAP file ``path``."""
+    """Play ``motion`` on ``backend`` and record the episode to the MCAP file ``path``
+    (``hardware``: ``port``, ``baud``, ``calibration`` of the Dynamixel backend). The robot's
+    own events (the safety layer's) go into the episode; after a safety stop the episode ends
+    with an ``end`` event that says why, and the stop is raised."""
+    from envs.backends import record_events
+    from envs.robot_safety import SafetyStop
     from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
 
     meta = EpisodeMetadata(embodiment=motion.embodiment, task=task, object=None, source="keyframe", seed=None)
-    robot = make_robot(backend, motion.embodiment, motion.rate_hz)
+    robot = make_robot(backend, motion.embodiment, motion.rate_hz, **hardware)
     try:
         with EpisodeWriter(path, meta) as writer:
-            return play(motion, robot, writer, lead_in_s=lead_in_s, hold_s=hold_s)
+            record_events(robot, writer)
+            try:
+                return play(motion, robot, writer, lead_in_s=lead_in_s, hold_s=hold_s)
+            except SafetyStop as stop:
+                robot.close()
+                writer.log_event(robot.read_state().time, "end", safety_stop=str(stop))
+                raise
+            finally:
+                robot.close()  # inside the recording: its torque-off event is logged
+                robot.set_event_sink(None)
     finally:
         robot.close()
 

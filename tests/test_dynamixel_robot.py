@@ -116,8 +116,9 @@ def test_faults_end_in_torque_off_with_an_event(bus, fault, reason, servo_id):
         assert f"servo ID {servo_id} (joint {SPEC.joints[servo_id - 1].name})" in str(stop)
     else:
         held = [e for e in events if e["action"] == "hold"]
-        assert held and held[0]["reason"] == "bus error"  # first the last command is held
-        assert stopped - injected < 0.1 + SafetyLimits().watchdog_s
+        assert held and held[0]["reason"] == "bus error"  # first the last command is held,
+        assert held[0]["t"] - (injected - robot._t0) < SafetyLimits().watchdog_s  # within a watchdog period
+        assert stopped - injected < 0.5  # then torque goes off
     torque = bus.status()["torque"]
     if fault.startswith("silent"):  # a servo that hears nothing holds its last command
         assert [i + 1 for i, on in enumerate(torque) if on] == [servo_id]

@@ -26,8 +26,9 @@ def ask(bus: FakeBus, servo_id: int, instruction: int, params: bytes = b"") -> l
 
 def test_ping_finds_every_spec_servo_with_its_model(bus):
     replies = ask(bus, p.BROADCAST_ID, p.Instruction.PING)
-    assert [r.servo_id for r in replies] == IDS
-    for r, j in zip(replies, SPEC.joints, strict=True):
+    assert [r.servo_id for r in replies] == [*IDS, dm.MAINBOARD_ID]
+    assert int.from_bytes(replies[-1].params[:2], "little") == dm.MAINBOARD_MODEL_NUMBER
+    for r, j in zip(replies[:-1], SPEC.joints, strict=True):
         assert int.from_bytes(r.params[:2], "little") == dm.servo_model(j.actuator).model_number
     assert ask(bus, 99, p.Instruction.PING) == []  # nobody there
 
@@ -119,7 +120,20 @@ def test_bus_watchdog_stops_the_servo_and_refuses_goals_until_cleared():
 
 
 def test_console_errors_name_what_was_expected(bus):
-    with pytest.raises(FakeBusError, match=r"servo IDs: \[99\] not on this bus \(IDs 1\.\.27\)"):
+    with pytest.raises(FakeBusError, match=r"servo IDs: \[99\] not on this bus \(IDs 1\.\.27, 200\)"):
         bus.command("silent 99")
     with pytest.raises(FakeBusError, match=r"^console: 'explode': expected one of silent IDS"):
         bus.command("explode")
+
+
+def test_the_mainboard_reports_the_scene_imus(bus):
+    import numpy as np
+
+    (r,) = ask(bus, dm.MAINBOARD_ID, p.Instruction.READ, p.read_params(dm.IMU_BLOCKS["torso"], 40))
+    values = np.frombuffer(r.params, dtype="<f4")
+    imu = bus.physics.robot.read_state().imu["torso"]
+    assert np.allclose(values[:4], imu.quat, atol=1e-6) and np.allclose(
+        values[7:], imu.linear_acceleration, atol=1e-4
+    )
+    (r,) = ask(bus, dm.MAINBOARD_ID, p.Instruction.WRITE, p.write_params(128, b"\0"))
+    assert r.error == p.StatusError.ACCESS

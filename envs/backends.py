@@ -1,0 +1,102 @@
+"""``--backend sim|dynamixel``: one place that turns the command line into a :class:`Robot`.
+
+Every verb that drives a robot (``record teleop``, ``keyframe play``, ``gait play``, ``run``)
+takes the same options (:func:`add_backend_arguments`) and builds its robot with
+:func:`make_robot`: the simulated scene, or the Dynamixel bus at ``--port`` (a U2D2, or the pty
+that ``handroid fake-bus`` prints) with the calibration file of ``handroid calibrate``.
+:func:`record_events` routes a robot's own events (the safety layer's) into an episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from envs.robot import Robot
+from handroid_data.errors import HandroidError
+
+BACKENDS: tuple[str, ...] = ("sim", "dynamixel")
+
+
+class BackendError(HandroidError):
+    """Raised for backend options that do not fit together (names the flag)."""
+
+
+def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--backend``, and for the Dynamixel bus ``--port``, ``--baud``, ``--calibration``."""
+    parser.add_argument("--backend", choices=BACKENDS, default="sim", help="robot backend (sim)")
+    parser.add_argument(
+        "--port", default=None, help="--backend dynamixel: serial device of the servo bus (or fake-bus's pty)"
+    )
+    parser.add_argument(
+        "--baud", type=int, default=1_000_000, help="--backend dynamixel: baud rate (1000000)"
+    )
+    parser.add_argument(
+        "--calibration", type=Path, default=None, help="--backend dynamixel: file from `handroid calibrate`"
+    )
+
+
+def make_robot(
+    backend: str,
+    scene: str,
+    rate_hz: float,
+    port: str | None = None,
+    baud: int = 1_000_000,
+    calibration: Path | None = None,
+    embodiment: str | None = None,
+) -> Robot:
+    """The robot of ``backend`` controlled at ``rate_hz``: ``scene`` in simulation, the bus at
+    ``port`` on hardware (which must be in ``embodiment`` when one is given)."""
+    if backend == "sim":
+        from envs.sim_robot import SimRobot
+
+        if port is not None:
+            raise BackendError(f"--port {port}: only for --backend dynamixel")
+        return SimRobot(scene, control_hz=rate_hz)
+    if backend != "dynamixel":
+        raise BackendError(f"--backend: expected one of {list(BACKENDS)}, got {backend!r}")
+    if not port:
+        raise BackendError(
+            "--port: expected the servo bus's serial device with --backend dynamixel "
+            "(e.g. /dev/ttyUSB0, or the path `handroid fake-bus` prints)"
+        )
+    from envs.dxl_calibration import Calibration
+    from envs.dynamixel_robot import DynamixelConfig, DynamixelRobot
+
+    cal = Calibration.load(calibration) if calibration is not None else Calibration.nominal()
+    robot = DynamixelRobot(DynamixelConfig(port=port, baud=baud, control_hz=rate_hz, calibration=cal))
+    if embodiment is not None and robot.embodiment != embodiment:
+        robot.close()
+        raise BackendError(
+            f"{port}: the robot is in the {robot.embodiment} embodiment (from its slides); this needs the "
+            f"{embodiment} embodiment: switch it first"
+        )
+    return robot
+
+
+def robot_from_args(
+    args: argparse.Namespace, scene: str, rate_hz: float, embodiment: str | None = None
+) -> Robot:
+    """:func:`make_robot` from the options of :func:`add_backend_arguments`."""
+    return make_robot(args.backend, scene, rate_hz, args.port, args.baud, args.calibration, embodiment)
+
+
+def record_events(robot: Robot, writer, clock: Callable[[], float] | None = None) -> None:
+    """Log ``robot``'s own events into ``writer`` (an ``EpisodeWriter``). With ``clock`` (the
+    recording's time, s) events are stamped by it and keep the robot's time as ``robot_time``."""
+    if clock is None:
+        robot.set_event_sink(writer.log_event)
+        return
+
+    def sink(t: float, kind: str, **fields) -> None:
+        writer.log_event(clock(), kind, robot_time=round(t, 6), **fields)
+
+    robot.set_event_sink(sink)
+
+
+def wall_clock() -> Callable[[], float]:
+    """Seconds since now (a recording's clock for a real-time loop)."""
+    start = time.perf_counter()
+    return lambda: time.perf_counter() - start
