@@ -33,6 +33,7 @@ import numpy as np
 import torch
 
 from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
+from handroid_data.feature_keys import ACTION, OBSERVATION_PREFIX
 
 RESULTS = Path(__file__).resolve().parent / "results" / "dataset_io.json"
 FPS = 30
@@ -101,7 +102,7 @@ def bench_add_frame_loop(root: Path, source: Path, episodes: int) -> dict[str, A
     from handroid_data.window_loader import WindowDataset
 
     src = WindowDataset(source, n_obs=1, horizon=1)
-    keys = [k for k in src.features if k.startswith("observation.") or k == "action"]
+    keys = [k for k in src.features if k.startswith(OBSERVATION_PREFIX) or k == ACTION]
     features = {k: {x: src.features[k][x] for x in ("dtype", "shape", "names")} for k in keys}
     for ft in features.values():
         ft["shape"] = tuple(ft["shape"])

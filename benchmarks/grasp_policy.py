@@ -37,6 +37,7 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from handroid_data.feature_keys import ACTION, STATE  # noqa: E402
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: E402, F401  (lerobot, imported quietly)
 from policies.grasp_policy.config import make_config  # noqa: E402
 from policies.grasp_policy.controller import trace_for_deployment  # noqa: E402
@@ -81,6 +82,7 @@ def lerobot_diffusion(down_dims: tuple[int, ...] | None):
     from lerobot.configs.types import FeatureType, PolicyFeature
     from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
     from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+    from lerobot.utils.constants import OBS_ENV_STATE
 
     extra = {} if down_dims is None else {"down_dims": down_dims}
     cfg = DiffusionConfig(
@@ -88,16 +90,16 @@ def lerobot_diffusion(down_dims: tuple[int, ...] | None):
         noise_scheduler_type="DDIM",
         num_inference_steps=DDIM_STEPS,
         input_features={
-            "observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,)),
-            "observation.environment_state": PolicyFeature(FeatureType.ENV, (N_POINTS * 3,)),
+            STATE: PolicyFeature(FeatureType.STATE, (STATE_DIM,)),
+            OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (N_POINTS * 3,)),
         },
-        output_features={"action": PolicyFeature(FeatureType.ACTION, (STATE_DIM,))},
+        output_features={ACTION: PolicyFeature(FeatureType.ACTION, (STATE_DIM,))},
         **extra,
     )
     policy = DiffusionPolicy(cfg).eval()
     batch = {
-        "observation.state": torch.zeros(1, cfg.n_obs_steps, STATE_DIM),
-        "observation.environment_state": torch.rand(1, cfg.n_obs_steps, N_POINTS * 3),
+        STATE: torch.zeros(1, cfg.n_obs_steps, STATE_DIM),
+        OBS_ENV_STATE: torch.rand(1, cfg.n_obs_steps, N_POINTS * 3),
     }
     return lambda: policy.diffusion.generate_actions(batch)
 

@@ -25,6 +25,7 @@ from handroid_data import topics as tp
 from handroid_data.arm_spec import ARM_JOINT_NAMES
 from handroid_data.episode_reader import EpisodeReader
 from handroid_data.errors import HandroidError
+from handroid_data.feature_keys import ACTION, EE_POSE, OBJECT_POSE, OPERATOR_KEYPOINTS, POINT_CLOUD, STATE
 from handroid_data.metadata_defaults import FilledMetadata, MetadataDefaults, MissingMetadataError
 from handroid_data.resample import (
     ResampleError,
@@ -37,12 +38,6 @@ from handroid_data.resample import (
 from handroid_data.spec import JOINT_NAMES
 from handroid_data.topic_map import TopicMap
 
-STATE = "observation.state"
-ACTION = "action"
-POINT_CLOUD = "observation.point_cloud"
-OBJECT_POSE = "observation.object_pose"
-EE_POSE = "observation.ee_pose"
-OPERATOR_KEYPOINTS = "observation.operator.keypoints"
 POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "qw", "qx", "qy", "qz")
 """Layout of a 7-D pose feature: position (m) then unit quaternion ``wxyz``."""
 

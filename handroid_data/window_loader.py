@@ -36,9 +36,8 @@ import pyarrow.parquet as pq
 import torch
 
 from handroid_data.errors import HandroidError
+from handroid_data.feature_keys import ACTION, OBSERVATION_PREFIX
 
-OBS_PREFIX = "observation."
-ACTION = "action"
 INDEX_COLUMNS: tuple[str, ...] = ("frame_index", "episode_index", "index", "task_index")
 """lerobot's int64 bookkeeping columns; ``timestamp`` (float32, s) is the fifth default column."""
 
@@ -66,7 +65,7 @@ class WindowSpec:
 
     def delta_indices(self, feature_keys: Sequence[str]) -> dict[str, list[int]]:
         """Frame offsets per windowed key (the observation keys and ``action`` present)."""
-        out = {k: list(range(1 - self.n_obs, 1)) for k in feature_keys if k.startswith(OBS_PREFIX)}
+        out = {k: list(range(1 - self.n_obs, 1)) for k in feature_keys if k.startswith(OBSERVATION_PREFIX)}
         if ACTION in feature_keys:
             out[ACTION] = list(range(self.action_offset, self.action_offset + self.horizon))
         return out

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from handroid_data.arm_spec import ARM_JOINT_NAMES
+from handroid_data.feature_keys import ACTION, EE_POSE, OBJECT_POSE, OPERATOR_KEYPOINTS, POINT_CLOUD, STATE
 from handroid_data.spec import JOINT_NAMES
 from handroid_data.viz.episode import (
     EventNote,
@@ -30,9 +31,6 @@ from handroid_data.viz.episode import (
     guess_embodiment,
 )
 
-STATE, ACTION = "observation.state", "action"
-OBJECT_POSE, EE_POSE = "observation.object_pose", "observation.ee_pose"
-POINT_CLOUD, OPERATOR_KEYPOINTS = "observation.point_cloud", "observation.operator.keypoints"
 SIDECAR = Path("meta/handroid_episodes.jsonl")
 
 

@@ -27,8 +27,8 @@ from typing import Any
 
 import torch
 
-from policies.grasp_policy.batch_keys import ANCHOR, CLOUD, FLANGE_ACTION, FLANGE_STATE
-from policies.grasp_policy.normalizer import ACTION, STATE
+from handroid_data.feature_keys import ACTION, POINT_CLOUD, STATE
+from policies.grasp_policy.batch_keys import ANCHOR, FLANGE_ACTION, FLANGE_STATE
 
 JOINT1 = 0  # fr3_joint1's index in the state / action layout (arm 7 then Handroid 27)
 
@@ -55,7 +55,7 @@ def turn_about_base(batch: dict[str, Any], angle: torch.Tensor) -> dict[str, Any
     out = dict(batch)
     angle = angle.to(torch.float32)
     c, s = torch.cos(angle)[:, None, None], torch.sin(angle)[:, None, None]
-    out[CLOUD] = _turn_xyz(batch[CLOUD].float(), c, s)
+    out[POINT_CLOUD] = _turn_xyz(batch[POINT_CLOUD].float(), c, s)
     for key in (STATE, ACTION):
         if key in batch:
             values = batch[key].float().clone()
@@ -83,8 +83,8 @@ def resample_cloud(batch: dict[str, Any], jitter: float, generator: torch.Genera
     """A copy of ``batch`` whose clouds ``(B, T, N, 3)`` (m) are bootstrapped per window (``N``
     indices drawn with replacement, shared by the window's ``T`` frames) and jittered by Gaussian
     noise of ``jitter`` m per coordinate, clipped at three times that."""
-    cloud = batch[CLOUD].float()
+    cloud = batch[POINT_CLOUD].float()
     b, _, n, _ = cloud.shape
     index = torch.randint(n, (b, 1, n, 1), generator=generator).expand(-1, cloud.shape[1], -1, 3)
     noise = torch.randn(cloud.shape, generator=generator).clamp_(-3.0, 3.0) * jitter
-    return {**batch, CLOUD: torch.gather(cloud, 2, index) + noise}
+    return {**batch, POINT_CLOUD: torch.gather(cloud, 2, index) + noise}

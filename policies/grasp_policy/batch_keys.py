@@ -1,18 +1,16 @@
-"""Keys of a grasp-policy batch beyond the state and action (those two are the normaliser's,
-:mod:`policies.grasp_policy.normalizer`).
+"""Keys of a grasp-policy batch beyond the dataset's features (those are
+:mod:`handroid_data.feature_keys`: the state, the action and the point cloud).
 
 A training batch is a :class:`~handroid_data.window_loader.WindowDataset` window dict; the
-model's observation dict uses the same keys. The point cloud is a recorded LeRobot feature; the
-flange, clock and anchor entries are derived from recorded features by
-:mod:`policies.grasp_policy.training` when the configuration asks for them. Both the model
+model's observation dict uses the same keys. The flange, clock and anchor entries are derived
+from recorded features by :mod:`policies.grasp_policy.training` when the configuration asks for
+them. Both the model
 (:mod:`policies.grasp_policy.model`) and the augmentation (:mod:`policies.grasp_policy.augment`)
 read them, so they live here, below both.
 """
 
 from __future__ import annotations
 
-CLOUD = "observation.point_cloud"
-"""Object surface cloud ``(..., N, 3)``, m, arm base frame."""
 FLANGE_STATE, FLANGE_ACTION = "observation.flange", "action.flange"
 """Derived (:mod:`policies.grasp_policy.flange_space`): measured and commanded flange poses
 ``(..., 9)`` (position m, two rotation columns), base frame."""

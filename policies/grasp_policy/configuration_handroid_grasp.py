@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig, DiffuserSchedulerConfig
 
+from handroid_data.feature_keys import POINT_CLOUD, STATE
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: F401  (lerobot, imported quietly)
 from policies.grasp_policy.config import GraspConfigError, GraspPolicyConfig, make_config
 
-STATE_KEY, CLOUD_KEY, ACTION_KEY = "observation.state", "observation.point_cloud", "action"
 POLICY_TYPE = "handroid_grasp_diffusion"
 
 
@@ -77,14 +77,14 @@ class HandroidGraspDiffusionConfig(PreTrainedConfig):
         return DiffuserSchedulerConfig(name="cosine", num_warmup_steps=self.scheduler_warmup_steps)
 
     def validate_features(self) -> None:
-        for key in (STATE_KEY, CLOUD_KEY):
+        for key in (STATE, POINT_CLOUD):
             if key not in self.input_features:
                 raise GraspConfigError(
                     f"{POLICY_TYPE} input_features: expected {key!r}, got {sorted(self.input_features)}"
                 )
-        shape = tuple(self.input_features[CLOUD_KEY].shape)
+        shape = tuple(self.input_features[POINT_CLOUD].shape)
         if len(shape) != 2 or shape[1] != 3:
-            raise GraspConfigError(f"{POLICY_TYPE} {CLOUD_KEY}: expected shape (N, 3), got {shape}")
+            raise GraspConfigError(f"{POLICY_TYPE} {POINT_CLOUD}: expected shape (N, 3), got {shape}")
 
     @property
     def observation_delta_indices(self) -> list[int]:

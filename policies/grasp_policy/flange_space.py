@@ -21,10 +21,11 @@ from __future__ import annotations
 import numpy as np
 
 from envs.arm_ik import ArmIK
-from handroid_data.arm_spec import ARM_HOME
+from handroid_data.arm_spec import ARM_HOME, ARM_JOINT_NAMES
 from handroid_data.rotations import matrix_to_quat, quat_to_matrix
 
-ARM_DOF = 7
+ARM_DOF = len(ARM_JOINT_NAMES)
+"""The FR3's joints: the first entries of a joint-space state or action."""
 FLANGE_DIM = 9  # position (3) + rotation 6-D (6)
 
 

@@ -17,12 +17,13 @@ from torch import nn
 
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
+from handroid_data.feature_keys import ACTION, POINT_CLOUD, STATE
 from policies.grasp_policy.augment import turn_about_base, turn_flange
-from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, CLOUD, FLANGE_ACTION, FLANGE_STATE, TASK
+from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, FLANGE_ACTION, FLANGE_STATE, TASK
 from policies.grasp_policy.config import GraspConfigError, GraspPolicyConfig
 from policies.grasp_policy.diffusion import GraspDiffusion
 from policies.grasp_policy.flange_space import ARM_DOF
-from policies.grasp_policy.normalizer import ACTION, STATE, MinMaxNormalizer
+from policies.grasp_policy.normalizer import MinMaxNormalizer
 
 CONFIG_FILE, WEIGHTS_FILE = "config.json", "model.safetensors"
 
@@ -116,7 +117,7 @@ class GraspPolicyModel(nn.Module):
         ``{"denoise": ...}``, and with ``task_head`` (cloud feature -> task logits) ``"task"``:
         its cross-entropy against ``task_index (B,)``."""
         batch = self.radial(batch)
-        cloud = batch[CLOUD][:, -1].float()
+        cloud = batch[POINT_CLOUD][:, -1].float()
         anchor = batch.get(ANCHOR)
         origin = self.origin(cloud.mean(dim=1), anchor)
         states = self.network_state(batch[STATE], origin, batch.get(FLANGE_STATE), batch.get(CLOCK))
@@ -157,9 +158,9 @@ class GraspPolicyModel(nn.Module):
         cloud = cloud.float()
         bearing = self.bearing(anchor)
         if bearing is not None:
-            window = {STATE: states, CLOUD: cloud[:, None], FLANGE_STATE: flange, ANCHOR: anchor}
+            window = {STATE: states, POINT_CLOUD: cloud[:, None], FLANGE_STATE: flange, ANCHOR: anchor}
             window = turn_about_base(window, -bearing)
-            states, cloud, flange, anchor = (window[k] for k in (STATE, CLOUD, FLANGE_STATE, ANCHOR))
+            states, cloud, flange, anchor = (window[k] for k in (STATE, POINT_CLOUD, FLANGE_STATE, ANCHOR))
             cloud = cloud[:, 0]
         origin = self.origin(cloud.mean(dim=1), anchor)
         net_states = self.normalizer.normalize_state(self.network_state(states, origin, flange, clock))

@@ -17,8 +17,7 @@ import torch
 from torch import nn
 
 from handroid_data.errors import HandroidError
-
-STATE, ACTION = "observation.state", "action"
+from handroid_data.feature_keys import ACTION, STATE
 
 
 class StatsError(HandroidError):

@@ -25,12 +25,9 @@ from lerobot.processor import (
 )
 from lerobot.processor.factory import make_policy_processor_pipelines
 
+from handroid_data.feature_keys import ACTION, STATE
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: F401  (lerobot, imported quietly)
-from policies.grasp_policy.configuration_handroid_grasp import (
-    ACTION_KEY,
-    STATE_KEY,
-    HandroidGraspDiffusionConfig,
-)
+from policies.grasp_policy.configuration_handroid_grasp import HandroidGraspDiffusionConfig
 from policies.grasp_policy.normalizer import widened_stats
 
 
@@ -41,7 +38,7 @@ def _widen(stats: dict[str, dict[str, Any]] | None, min_range: float) -> dict[st
     def as_array(v: Any) -> np.ndarray:
         return v.detach().cpu().numpy() if isinstance(v, torch.Tensor) else np.asarray(v)
 
-    plain = {k: {s: as_array(v) for s, v in stats[k].items()} for k in (STATE_KEY, ACTION_KEY) if k in stats}
+    plain = {k: {s: as_array(v) for s, v in stats[k].items()} for k in (STATE, ACTION) if k in stats}
     wide = widened_stats(plain, min_range)
     return {k: {**stats[k], **{s: torch.as_tensor(v) for s, v in wide[k].items()}} for k in wide}
 
@@ -56,9 +53,7 @@ def make_handroid_grasp_diffusion_pre_post_processors(
     """The processor pair for ``config`` with ``dataset_stats`` (lerobot's ``meta/stats.json``)."""
     stats = _widen(dataset_stats, config.min_range)
     normalized = {
-        k: v
-        for k, v in {**config.input_features, **config.output_features}.items()
-        if k in (STATE_KEY, ACTION_KEY)
+        k: v for k, v in {**config.input_features, **config.output_features}.items() if k in (STATE, ACTION)
     }
     return make_policy_processor_pipelines(
         input_steps=[

@@ -25,13 +25,14 @@ from torch.utils.data import DataLoader, SubsetRandomSampler
 
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
+from handroid_data.feature_keys import ACTION, EE_POSE, POINT_CLOUD, STATE
 from handroid_data.window_loader import WindowDataset, collate_windows
 from policies.grasp_policy.augment import random_turn, resample_cloud, turn_about_base
-from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, CLOUD, FLANGE_ACTION, FLANGE_STATE
+from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, FLANGE_ACTION, FLANGE_STATE
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
 from policies.grasp_policy.model import CONFIG_FILE, GraspPolicyModel
-from policies.grasp_policy.normalizer import ACTION, STATE, widened_stats
+from policies.grasp_policy.normalizer import widened_stats
 
 STATE_FILE = "training_state.pt"
 
@@ -79,12 +80,12 @@ def add_flange_arrays(ds: WindowDataset) -> None:
     """Serve the flange-space inputs the model needs (:mod:`policies.grasp_policy.flange_space`):
     the measured flange pose of every frame (from ``observation.ee_pose``) and the flange pose
     its arm joint targets command (forward kinematics of ``action``)."""
-    if "observation.ee_pose" not in ds.arrays:
+    if EE_POSE not in ds.arrays:
         raise TrainingError(
-            f"{ds.root / 'meta' / 'info.json'}: feature 'observation.ee_pose': expected the flange pose (7,) "
+            f"{ds.root / 'meta' / 'info.json'}: feature {EE_POSE!r}: expected the flange pose (7,) "
             "for action_space 'flange', not found"
         )
-    ds.add_array(FLANGE_STATE, flange_features(ds.arrays["observation.ee_pose"]).astype(np.float32), STATE)
+    ds.add_array(FLANGE_STATE, flange_features(ds.arrays[EE_POSE]).astype(np.float32), STATE)
     arm = np.asarray(ds.arrays[ACTION])[:, :ARM_DOF]
     ds.add_array(FLANGE_ACTION, flange_targets(arm).astype(np.float32), ACTION)
 
@@ -94,7 +95,7 @@ def add_anchor_array(ds: WindowDataset) -> None:
     of its episode's first point cloud."""
     starts = np.asarray(ds.episode_start)
     first = np.unique(starts)
-    centres = np.stack([np.asarray(ds.arrays[CLOUD][i], np.float64).mean(axis=0) for i in first])
+    centres = np.stack([np.asarray(ds.arrays[POINT_CLOUD][i], np.float64).mean(axis=0) for i in first])
     ds.add_array(ANCHOR, centres[np.searchsorted(first, starts)].astype(np.float32), "frame_index")
 
 
@@ -119,7 +120,7 @@ def window_stats(model: GraspPolicyModel, ds: WindowDataset, frames: np.ndarray)
         for angle in angles:
             turned = turn_about_base(batch, torch.full((len(batch[STATE]),), angle)) if angle else batch
             turned = model.radial(turned)
-            origin = model.origin(turned[CLOUD][:, -1].float().mean(dim=1), turned.get(ANCHOR))
+            origin = model.origin(turned[POINT_CLOUD][:, -1].float().mean(dim=1), turned.get(ANCHOR))
             values = {
                 STATE: model.network_state(
                     turned[STATE], origin, turned.get(FLANGE_STATE), turned.get(CLOCK)
@@ -208,15 +209,15 @@ def train(
     state_path = out / "checkpoints" / "last" / STATE_FILE
     torch.manual_seed(cfg.seed)
     ds = WindowDataset(dataset, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
-    for key, dim in (("observation.state", cfg.state_dim), ("action", cfg.action_dim)):
+    for key, dim in ((STATE, cfg.state_dim), (ACTION, cfg.action_dim)):
         shape = tuple(ds.features.get(key, {}).get("shape", ()))
         if shape != (dim,):
             raise TrainingError(
                 f"{dataset}/meta/info.json: feature {key!r}: expected shape ({dim},), got {shape}"
             )
-    if tuple(ds.features.get("observation.point_cloud", {}).get("shape", ())) != (cfg.n_points, 3):
+    if tuple(ds.features.get(POINT_CLOUD, {}).get("shape", ())) != (cfg.n_points, 3):
         raise TrainingError(
-            f"{dataset}/meta/info.json: feature 'observation.point_cloud': expected shape ({cfg.n_points}, 3)"
+            f"{dataset}/meta/info.json: feature {POINT_CLOUD!r}: expected shape ({cfg.n_points}, 3)"
         )
     if cfg.action_space == "flange":
         add_flange_arrays(ds)

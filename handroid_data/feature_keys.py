@@ -1,0 +1,32 @@
+"""The feature keys of a Handroid LeRobot dataset: their one definition (``docs/dataset_format.md`` §2).
+
+``handroid_data`` owns the dataset format, so every module that writes, reads, shows or trains
+on a dataset takes the keys from here (the converter, the window loader, the dataset viewer, the
+grasp policy and its LeRobot adapter). ``tests/test_feature_keys.py`` fails if one of these
+strings is written out anywhere else in the packages.
+
+Shapes are per frame; values are float32 in SI units (rad, m) in the robot base frame, poses
+``xyz + wxyz``.
+"""
+
+from __future__ import annotations
+
+OBSERVATION_PREFIX = "observation."
+"""What every observation feature's key starts with (lerobot's convention)."""
+
+STATE = "observation.state"
+"""Joint positions ``(34,)`` with an arm (its 7 joints, then Handroid's 27), else ``(27,)``."""
+ACTION = "action"
+"""Joint position targets, the same layout as :data:`STATE`."""
+POINT_CLOUD = "observation.point_cloud"
+"""Object surface cloud ``(512, 3)``, m."""
+OBJECT_POSE = "observation.object_pose"
+"""Object pose ``(7,)``: position (m) then quaternion ``wxyz``."""
+EE_POSE = "observation.ee_pose"
+"""Arm end-effector (flange) pose ``(7,)``: position (m) then quaternion ``wxyz``."""
+OPERATOR_KEYPOINTS = "observation.operator.keypoints"
+"""Operator's 21 hand keypoints ``(21, 3)``, m, operator wrist frame (as received)."""
+
+DATASET_FEATURES: tuple[str, ...] = (STATE, ACTION, POINT_CLOUD, OBJECT_POSE, EE_POSE, OPERATOR_KEYPOINTS)
+"""Every feature a Handroid dataset may hold; the last four exist only where the recording has
+those streams (``docs/dataset_format.md`` §2)."""
