@@ -162,10 +162,11 @@ def test_recorded_human_hand_within_the_servos_speed_with_its_pinches():
     velocity limit; every pinch held for 10 frames (the servos need about 7 to bring a finger
     across to the thumb) is a pinch on the robot, thumb tip within 2 cm of the finger.
 
-    The issue's per-joint p99 <= 0.1 rad per tick is not reached: this person moves their fingers
-    1-1.5 rad within 2-3 frames about 25 times (their own joint angles change by 0.25-0.43 rad per
-    tick at p99), and following such a step within 100 ms needs about 0.2 rad per tick; the
-    commands are asserted to stay at the servos' speed, which bounds their p99 at 0.22-0.25 rad.
+    The issue's per-joint p99 <= 0.1 rad per tick is not reached: a finger's flexion (MCP + PIP)
+    changes by more than 1 rad within 3 frames 21 times in this recording (the person's own finger
+    joint angles change by 0.25-0.43 rad per tick at p99), and following such a step to half
+    within 100 ms needs about 0.2 rad per tick; the commands are asserted to stay at the servos'
+    speed, which bounds their p99 at 0.22-0.25 rad.
     """
     keypoints = np.load(HUMAN_HAND).astype(np.float64)
     rt = Retargeter()
