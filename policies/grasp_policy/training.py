@@ -7,6 +7,11 @@ copy of the weights is what gets saved. The output folder holds ``config.json`` 
 (the denoising loss per step, and with ``task_loss_weight`` the auxiliary task cross-entropy),
 ``loss.png``, and ``checkpoints/last/training_state.pt`` (model, EMA, task head, optimiser,
 schedule, step) for ``resume``.
+
+:class:`GraspTrainer` holds one run and keeps its parts apart, as rsl_rl's runner does: building
+it checks the dataset and sets up the model (:func:`open_training_dataset`), ``load`` continues a
+saved run, ``save`` writes the run at any step, ``learn`` is the loop; :func:`train` is the three
+in order (``handroid train grasp``).
 """
 
 from __future__ import annotations
@@ -43,6 +48,8 @@ class TrainingError(HandroidError):
 
 @dataclass(frozen=True)
 class TrainSummary:
+    """What a :meth:`GraspTrainer.learn` call did; :meth:`line` is the CLI's one-line summary."""
+
     steps: int
     seconds: float
     first_loss: float  # mean of the first 50 steps
@@ -190,6 +197,255 @@ def finetune_config(init: Path, **overrides: Any) -> GraspPolicyConfig:
     return GraspPolicyConfig.from_dict({**saved, **overrides})
 
 
+def check_features(ds: WindowDataset, cfg: GraspPolicyConfig, dataset: Path) -> None:
+    """Raise :class:`TrainingError` unless the dataset's features have the shapes ``cfg`` models.
+
+    Args:
+        ds: the opened dataset.
+        cfg: the configuration to train (``state_dim``, ``action_dim``, ``n_points``).
+        dataset: the dataset folder, named in the message.
+    """
+    for key, dim in ((STATE, cfg.state_dim), (ACTION, cfg.action_dim)):
+        shape = tuple(ds.features.get(key, {}).get("shape", ()))
+        if shape != (dim,):
+            raise TrainingError(
+                f"{dataset}/meta/info.json: feature {key!r}: expected shape ({dim},), got {shape}"
+            )
+    if tuple(ds.features.get(POINT_CLOUD, {}).get("shape", ())) != (cfg.n_points, 3):
+        raise TrainingError(
+            f"{dataset}/meta/info.json: feature {POINT_CLOUD!r}: expected shape ({cfg.n_points}, 3)"
+        )
+
+
+def open_training_dataset(cfg: GraspPolicyConfig, dataset: Path) -> WindowDataset:
+    """The dataset at ``dataset`` as ``cfg``'s training windows, its features checked
+    (:func:`check_features`) and the derived inputs ``cfg`` asks for added (flange poses, the
+    anchor, the clock)."""
+    ds = WindowDataset(dataset, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
+    check_features(ds, cfg, dataset)
+    if cfg.action_space == "flange":
+        add_flange_arrays(ds)
+    if cfg.uses_anchor:
+        add_anchor_array(ds)
+    if cfg.clock_frames:
+        add_clock_array(ds)
+    return ds
+
+
+class GraspTrainer:
+    """One training run of the grasp policy, with learning, saving and loading kept apart (as
+    rsl_rl's ``OnPolicyRunner`` keeps ``learn`` / ``save`` / ``load``).
+
+    Building it opens and checks the dataset, picks the training frames and builds the model
+    (its normaliser statistics from the training windows, or weights and statistics from
+    ``init``), its EMA copy, the auxiliary task head (``task_loss_weight``), the optimiser and
+    the schedule, at step 0. :meth:`load` continues a saved run, :meth:`save` writes the run as
+    it stands (at any step, the first included), :meth:`learn` trains up to ``cfg.steps``.
+
+    Args:
+        cfg: the configuration to train.
+        dataset: a Handroid LeRobot dataset folder (``docs/dataset_format.md``).
+        out: the output folder (:mod:`policies.grasp_policy.training`, top).
+        init: a checkpoint folder to fine-tune; ``cfg`` must have its architecture
+            (:func:`finetune_config`).
+
+    Raises:
+        TrainingError: the dataset's features do not fit ``cfg``, no episode is left to train
+            on, or fewer frames than one batch.
+    """
+
+    def __init__(self, cfg: GraspPolicyConfig, dataset: Path, out: Path, init: Path | None = None) -> None:
+        self.cfg, self.dataset, self.out = cfg, Path(dataset), Path(out)
+        torch.manual_seed(cfg.seed)
+        self.ds = open_training_dataset(cfg, self.dataset)
+        self.frames, self.n_episodes = training_frames(self.ds, cfg.successful_only)
+        if self.frames.size < cfg.batch_size:  # the loader drops the last, incomplete batch
+            raise TrainingError(
+                f"{self.dataset}: expected at least batch_size={cfg.batch_size} frames, "
+                f"got {self.frames.size}"
+            )
+        self.model = GraspPolicyModel(cfg)
+        if init is not None:
+            self.model.load_state_dict(GraspPolicyModel.load(Path(init)).state_dict())
+        else:
+            self.model.normalizer.set_stats(window_stats(self.model, self.ds, self.frames))
+        self.ema = copy.deepcopy(self.model).requires_grad_(False)
+        # the auxiliary task head (task_loss_weight) trains the cloud encoder only; it is not saved
+        # with the policy, which reads no task
+        self.task_head = (
+            torch.nn.Linear(self.model.diffusion.cloud_dim, len(self.ds.tasks))
+            if cfg.task_loss_weight
+            else None
+        )
+        self.params = [
+            *self.model.parameters(),
+            *(self.task_head.parameters() if self.task_head is not None else ()),
+        ]
+        self.optim = torch.optim.AdamW(self.params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+        self.sched = torch.optim.lr_scheduler.LambdaLR(
+            self.optim, lambda s: lr_factor(s, cfg.warmup_steps, cfg.steps)
+        )
+        self.step = 0
+        self.losses: list[float] = []
+        self.task_losses: list[float] = []
+        self._seconds_before = 0.0  # training time of the runs this one continues (s)
+        self._learn_start: float | None = None  # perf_counter at the start of learn()
+
+    @property
+    def state_path(self) -> Path:
+        """Where :meth:`save` writes the training state (``out/checkpoints/last``)."""
+        return self.out / "checkpoints" / "last" / STATE_FILE
+
+    def seconds(self) -> float:
+        """Training time so far (s), the runs this one continues included."""
+        running = 0.0 if self._learn_start is None else time.perf_counter() - self._learn_start
+        return self._seconds_before + running
+
+    def load(self, path: Path | None = None) -> None:
+        """Continue the run saved at ``path`` (default :attr:`state_path`): weights, EMA, task
+        head, optimiser, schedule, step, loss history and time.
+
+        Raises:
+            TrainingError: no training state there, or one saved with another configuration
+                (any field but ``steps``).
+        """
+        path = self.state_path if path is None else Path(path)
+        if not path.is_file():
+            raise TrainingError(f"--resume: expected {path}, not found")
+        state = torch.load(path, weights_only=False)
+        if state["config"] != {**self.cfg.to_dict(), "steps": state["config"]["steps"]}:
+            raise TrainingError(f"--resume: {path}: expected the same config as this run, found another")
+        self.model.load_state_dict(state["model"])
+        self.ema.load_state_dict(state["ema"])
+        if self.task_head is not None:
+            self.task_head.load_state_dict(state["task_head"])
+        self.optim.load_state_dict(state["optim"])
+        self.sched.load_state_dict(state["sched"])
+        self.step, self.losses = int(state["step"]), list(state["losses"])
+        self.task_losses = list(state.get("task_losses", []))
+        self._seconds_before = float(state.get("seconds", 0.0))
+
+    def save(self) -> None:
+        """Write the run as it stands into ``out``: the training state (:attr:`state_path`), the
+        EMA checkpoint (``config.json`` + ``model.safetensors``), ``loss.json`` and ``loss.png``,
+        each file atomically. Before the first step the loss entries are empty (``final_loss``
+        null)."""
+        self.state_path.parent.mkdir(parents=True, exist_ok=True)
+        seconds = self.seconds()
+        payload = {
+            "config": self.cfg.to_dict(),
+            "model": self.model.state_dict(),
+            "ema": self.ema.state_dict(),
+            "task_head": None if self.task_head is None else self.task_head.state_dict(),
+            "optim": self.optim.state_dict(),
+            "sched": self.sched.state_dict(),
+            "step": self.step,
+            "losses": self.losses,
+            "task_losses": self.task_losses,
+            "seconds": seconds,
+        }
+        with atomic_output(self.state_path, "wb") as f:
+            torch.save(payload, f)
+        final_loss = round(float(np.mean(self.losses[-50:])), 5) if self.losses else None
+        self.ema.save(
+            self.out,
+            {
+                "dataset": str(self.dataset),
+                "trained_steps": self.step,
+                "train_seconds": round(seconds, 1),
+                "episodes": self.n_episodes,
+                "frames": int(self.frames.size),
+                "final_loss": final_loss,
+            },
+        )
+        with atomic_output(self.out / "loss.json", "w") as f:
+            curves = {
+                "loss": self.losses,
+                **({"task_loss": self.task_losses} if self.task_head is not None else {}),
+            }
+            json.dump({k: [round(v, 6) for v in curve] for k, curve in curves.items()}, f)
+        title = f"grasp diffusion policy: {self.step} steps, {self.n_episodes} episodes"
+        plot_loss(self.losses, self.out / "loss.png", title)
+
+    def _train_step(self, batch: dict[str, Any], generator: torch.Generator) -> None:
+        """One optimiser step on ``batch`` (augmented first), the EMA update and the loss log."""
+        cfg = self.cfg
+        batch = random_turn(batch, cfg.turn_augment, generator)
+        if cfg.cloud_jitter > 0.0:
+            batch = resample_cloud(batch, cfg.cloud_jitter, generator)
+        terms = self.model.batch_loss(batch, generator, self.task_head)
+        loss = terms["denoise"]
+        total = loss + cfg.task_loss_weight * terms["task"] if self.task_head is not None else loss
+        self.optim.zero_grad(set_to_none=True)
+        total.backward()
+        torch.nn.utils.clip_grad_norm_(self.params, 1.0)
+        self.optim.step()
+        self.sched.step()
+        self.step += 1
+        ema_update(self.ema, self.model, min(cfg.ema_decay, (1 + self.step) / (10 + self.step)))
+        self.losses.append(float(loss.detach()))
+        if self.task_head is not None:
+            self.task_losses.append(float(terms["task"].detach()))
+
+    def learn(self, progress: bool = True, max_seconds: float | None = None) -> TrainSummary:
+        """Train from the current step to ``cfg.steps``, saving every ``checkpoint_every`` steps
+        and at the end.
+
+        Args:
+            progress: show a progress bar (tqdm).
+            max_seconds: stop after this much training time of this call (s) and save what
+                there is; the schedule still assumes ``cfg.steps``. ``None``: no limit.
+
+        Returns:
+            The run's summary (the time is this call's).
+        """
+        from tqdm import tqdm
+
+        cfg = self.cfg
+        generator = torch.Generator().manual_seed(cfg.seed + self.step)
+        sampler = SubsetRandomSampler(self.frames.tolist(), generator=generator)
+        loader = DataLoader(
+            self.ds, batch_size=cfg.batch_size, sampler=sampler, collate_fn=collate_windows, drop_last=True
+        )
+        self._learn_start = start = time.perf_counter()
+        bar = tqdm(total=cfg.steps, initial=self.step, disable=not progress, desc="train grasp", unit="step")
+        self.model.train()
+
+        def timed_out() -> bool:
+            return max_seconds is not None and time.perf_counter() - start > max_seconds
+
+        while self.step < cfg.steps:
+            for batch in loader:
+                self._train_step(batch, generator)
+                bar.update(1)
+                if self.step % 20 == 0:
+                    shown = {
+                        "loss": f"{np.mean(self.losses[-20:]):.4f}",
+                        "lr": f"{self.sched.get_last_lr()[0]:.1e}",
+                    }
+                    if self.task_head is not None:
+                        shown["task"] = f"{np.mean(self.task_losses[-20:]):.3f}"
+                    bar.set_postfix(shown)
+                if self.step % cfg.checkpoint_every == 0 and self.step < cfg.steps:
+                    self.save()
+                if self.step >= cfg.steps or timed_out():
+                    break
+            if timed_out():
+                break
+        bar.close()
+        self.save()
+        self._seconds_before, self._learn_start = self.seconds(), None  # the run's time, banked
+        return TrainSummary(
+            self.step,
+            time.perf_counter() - start,
+            float(np.mean(self.losses[:50])),
+            float(np.mean(self.losses[-50:])),
+            int(self.frames.size),
+            self.n_episodes,
+            self.out,
+        )
+
+
 def train(
     cfg: GraspPolicyConfig,
     dataset: Path,
@@ -204,146 +460,9 @@ def train(
     ``resume`` continues from ``out/checkpoints/last`` (same config required); ``max_seconds``
     stops early (the schedule still assumes ``cfg.steps``) and saves what there is. ``init`` is a
     checkpoint folder to fine-tune: its weights and normaliser statistics are the start (``cfg``
-    must have its architecture, see :func:`finetune_config`)."""
-    out = Path(out)
-    state_path = out / "checkpoints" / "last" / STATE_FILE
-    torch.manual_seed(cfg.seed)
-    ds = WindowDataset(dataset, cfg.n_obs, cfg.horizon, action_offset=1 - cfg.n_obs)
-    for key, dim in ((STATE, cfg.state_dim), (ACTION, cfg.action_dim)):
-        shape = tuple(ds.features.get(key, {}).get("shape", ()))
-        if shape != (dim,):
-            raise TrainingError(
-                f"{dataset}/meta/info.json: feature {key!r}: expected shape ({dim},), got {shape}"
-            )
-    if tuple(ds.features.get(POINT_CLOUD, {}).get("shape", ())) != (cfg.n_points, 3):
-        raise TrainingError(
-            f"{dataset}/meta/info.json: feature {POINT_CLOUD!r}: expected shape ({cfg.n_points}, 3)"
-        )
-    if cfg.action_space == "flange":
-        add_flange_arrays(ds)
-    if cfg.uses_anchor:
-        add_anchor_array(ds)
-    if cfg.clock_frames:
-        add_clock_array(ds)
-    frames, n_episodes = training_frames(ds, cfg.successful_only)
-    model = GraspPolicyModel(cfg)
-    if init is not None:
-        model.load_state_dict(GraspPolicyModel.load(Path(init)).state_dict())
-    else:
-        model.normalizer.set_stats(window_stats(model, ds, frames))
-    ema = copy.deepcopy(model).requires_grad_(False)
-    # the auxiliary task head (task_loss_weight) trains the cloud encoder only; it is not saved
-    # with the policy, which reads no task
-    task_head = torch.nn.Linear(model.diffusion.cloud_dim, len(ds.tasks)) if cfg.task_loss_weight else None
-    params = [*model.parameters(), *(task_head.parameters() if task_head is not None else ())]
-    optim = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
-    sched = torch.optim.lr_scheduler.LambdaLR(optim, lambda s: lr_factor(s, cfg.warmup_steps, cfg.steps))
-    step, losses, task_losses, seconds_before = 0, [], [], 0.0
+    must have its architecture, see :func:`finetune_config`). :class:`GraspTrainer` does the
+    work: build, :meth:`~GraspTrainer.load` with ``resume``, :meth:`~GraspTrainer.learn`."""
+    trainer = GraspTrainer(cfg, dataset, out, init=init)
     if resume:
-        if not state_path.is_file():
-            raise TrainingError(f"--resume: expected {state_path}, not found")
-        state = torch.load(state_path, weights_only=False)
-        if state["config"] != {**cfg.to_dict(), "steps": state["config"]["steps"]}:
-            raise TrainingError(
-                f"--resume: {state_path}: expected the same config as this run, found another"
-            )
-        model.load_state_dict(state["model"])
-        ema.load_state_dict(state["ema"])
-        if task_head is not None:
-            task_head.load_state_dict(state["task_head"])
-        optim.load_state_dict(state["optim"])
-        sched.load_state_dict(state["sched"])
-        step, losses = int(state["step"]), list(state["losses"])
-        task_losses = list(state.get("task_losses", []))
-        seconds_before = float(state.get("seconds", 0.0))
-    generator = torch.Generator().manual_seed(cfg.seed + step)
-    sampler = SubsetRandomSampler(frames.tolist(), generator=generator)
-    loader = DataLoader(
-        ds, batch_size=cfg.batch_size, sampler=sampler, collate_fn=collate_windows, drop_last=True
-    )
-    if len(loader) == 0:
-        raise TrainingError(
-            f"{dataset}: expected at least batch_size={cfg.batch_size} frames, got {frames.size}"
-        )
-
-    def save_state() -> None:
-        state_path.parent.mkdir(parents=True, exist_ok=True)
-        payload = {
-            "config": cfg.to_dict(),
-            "model": model.state_dict(),
-            "ema": ema.state_dict(),
-            "task_head": None if task_head is None else task_head.state_dict(),
-            "optim": optim.state_dict(),
-            "sched": sched.state_dict(),
-            "step": step,
-            "losses": losses,
-            "task_losses": task_losses,
-            "seconds": seconds_before + time.perf_counter() - start,
-        }
-        with atomic_output(state_path, "wb") as f:
-            torch.save(payload, f)
-        ema.save(
-            out,
-            {
-                "dataset": str(dataset),
-                "trained_steps": step,
-                "train_seconds": round(payload["seconds"], 1),
-                "episodes": n_episodes,
-                "frames": int(frames.size),
-                "final_loss": round(float(np.mean(losses[-50:])), 5),
-            },
-        )
-        with atomic_output(out / "loss.json", "w") as f:
-            curves = {"loss": losses, **({"task_loss": task_losses} if task_head is not None else {})}
-            json.dump({k: [round(v, 6) for v in curve] for k, curve in curves.items()}, f)
-        plot_loss(losses, out / "loss.png", f"grasp diffusion policy: {step} steps, {n_episodes} episodes")
-
-    from tqdm import tqdm
-
-    start = time.perf_counter()
-    bar = tqdm(total=cfg.steps, initial=step, disable=not progress, desc="train grasp", unit="step")
-    model.train()
-    while step < cfg.steps:
-        for batch in loader:
-            batch = random_turn(batch, cfg.turn_augment, generator)
-            if cfg.cloud_jitter > 0.0:
-                batch = resample_cloud(batch, cfg.cloud_jitter, generator)
-            terms = model.batch_loss(batch, generator, task_head)
-            loss = terms["denoise"]
-            total = loss + cfg.task_loss_weight * terms["task"] if task_head is not None else loss
-            optim.zero_grad(set_to_none=True)
-            total.backward()
-            torch.nn.utils.clip_grad_norm_(params, 1.0)
-            optim.step()
-            sched.step()
-            step += 1
-            ema_update(ema, model, min(cfg.ema_decay, (1 + step) / (10 + step)))
-            losses.append(float(loss.detach()))
-            if task_head is not None:
-                task_losses.append(float(terms["task"].detach()))
-            bar.update(1)
-            if step % 20 == 0:
-                shown = {"loss": f"{np.mean(losses[-20:]):.4f}", "lr": f"{sched.get_last_lr()[0]:.1e}"}
-                if task_head is not None:
-                    shown["task"] = f"{np.mean(task_losses[-20:]):.3f}"
-                bar.set_postfix(shown)
-            if step % cfg.checkpoint_every == 0 and step < cfg.steps:
-                save_state()
-            timed_out = max_seconds is not None and time.perf_counter() - start > max_seconds
-            if step >= cfg.steps or timed_out:
-                break
-        if max_seconds is not None and time.perf_counter() - start > max_seconds:
-            break
-    bar.close()
-    save_state()
-    seconds = time.perf_counter() - start
-    assert (out / CONFIG_FILE).is_file()
-    return TrainSummary(
-        step,
-        seconds,
-        float(np.mean(losses[:50])),
-        float(np.mean(losses[-50:])),
-        int(frames.size),
-        n_episodes,
-        out,
-    )
+        trainer.load()
+    return trainer.learn(progress=progress, max_seconds=max_seconds)
