@@ -63,4 +63,5 @@ def test_slides_are_speed_limited_like_the_servo():
     robot = SimRobot("hand_fixed")
     state = robot.switch_embodiment("humanoid", duration=0.5)
     assert state.position[SPEC.index("m6_slide_ii")] > 0.03
-    assert np.max(np.abs(robot.read_state().velocity[[8, 25]])) <= 0.0525
+    slides = [SPEC.index("m6_slide_ii"), SPEC.index("m6_slide_v")]
+    assert np.max(np.abs(robot.read_state().velocity[slides])) <= 0.0525

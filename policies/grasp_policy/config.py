@@ -28,7 +28,12 @@ class GraspConfigError(HandroidError):
 
 @dataclass
 class GraspPolicyConfig:
-    """Model, diffusion and training settings. Defaults follow the paper (n_obs 2, n_action 8)."""
+    """Model, diffusion and training settings. Defaults follow the paper (n_obs 2, n_action 8).
+
+    The comments say what each option does; what each scored goes stale with the next retrain,
+    so it is kept with the runs: the README's "Training the diffusion grasp policy" (what moved
+    the success rate, option by option) and ``benchmarks/results/``.
+    """
 
     # windows (frames at the dataset's fps)
     n_obs: int = 2
@@ -59,28 +64,24 @@ class GraspPolicyConfig:
     num_train_timesteps: int = 100
     num_inference_steps: int = 10  # DDIM steps at deployment
     beta_schedule: str = "squaredcos_cap_v2"
-    # predict the clean chunk (as DP3 does); "epsilon" (the noise) scored 0 % after 3,000 steps on
-    # the 100 demonstrations (its denoising loss still 0.25), against 60-64 % for "sample"
+    # "sample": predict the clean chunk (as DP3 does); "epsilon": the noise
     prediction_type: str = "sample"
     clip_sample: bool = True
     # "flange": the network models the flange pose the arm's joint targets command, relative to
     # the object cloud's centre (:mod:`policies.grasp_policy.flange_space`), turned back into
-    # joint targets by IK at deployment; "joint": the seven arm joint targets themselves. On the
-    # 100 demonstrations: 64 % against 33 % on 100 held-out poses (temporal ensembling).
+    # joint targets by IK at deployment; "joint": the seven arm joint targets themselves
     action_space: str = "flange"
     # flange space: the point the flange positions are relative to. "start": the cloud centre at
     # the episode's first frame (where the object stood), and the object's displacement from
     # there is one more conditioning feature; "current": the current frame's centre, which moves
     # with a held object, so that an error in the relative target drags the object and the target
-    # with it (on the 100 demonstrations it pulled lifted objects back toward the base: 73 %
-    # against 84 % with "start", ensembling replanning every 4 steps, 100 held-out poses)
+    # with it
     flange_frame: str = "start"
     # flange space, flange_frame "start": express each window in the frame turned about the base
     # z axis (fr3_joint1's) by the anchor's bearing atan2(y, x), so that the object lies on that
     # frame's x axis (:func:`policies.grasp_policy.augment.turn_about_base`: cloud, joint 1,
     # flange poses); the task's symmetry about joint 1 is then built in, and the object's yaw
     # relative to its bearing (which decides the glove box's thumb side) is the yaw the encoder sees
-    # (glove box 8/10 against 5/10, all objects 83 % against 84 %, replanning every 4 steps)
     radial_frame: bool = False
     # training
     batch_size: int = 64
@@ -93,19 +94,15 @@ class GraspPolicyConfig:
     min_range: float = 1e-3  # state/action min-max ranges narrower than this are widened (rad / m)
     successful_only: bool = True  # train on the episodes labelled successful in the sidecar
     # rad: each training window is turned about the arm base's vertical axis by an angle drawn
-    # from [-turn_augment, turn_augment] (:mod:`policies.grasp_policy.augment`); 0 turns nothing.
-    # 0.3 scored 62 % against 64 % without (temporal ensembling, 100 held-out poses).
+    # from [-turn_augment, turn_augment] (:mod:`policies.grasp_policy.augment`); 0 turns nothing
     turn_augment: float = 0.0
     # m: with > 0 each training window's cloud is a bootstrap of its points jittered by this
-    # (:func:`policies.grasp_policy.augment.resample_cloud`); 0: the recorded cloud as it is.
-    # 0.0015 with the radial frame, the clock and the task head: 98 % against 88 % (ensembling at
-    # every step, 100 held-out poses; cocoa box 10/10 against 5/10, sheep 9/10 against 3/10)
+    # (:func:`policies.grasp_policy.augment.resample_cloud`); 0: the recorded cloud as it is
     cloud_jitter: float = 0.0
     # frames: with N > 0 the episode's clock (control steps since the start, the dataset's
     # frame_index, capped at N) is one more proprioceptive input per frame, so that the policy
     # knows how far along the grasp it is where the state alone does not say (the arm at rest
-    # while the hand closes, the hand pre-shaped on the way down); 0: no clock (the paper's inputs).
-    # With the task loss below: 73 % against 71 % (replanning every 4 steps), within the noise
+    # while the hand closes, the hand pre-shaped on the way down); 0: no clock (the paper's inputs)
     clock_frames: int = 0
     # weight of an auxiliary loss in training: a linear head on the cloud feature (and centre)
     # names the episode's task (which object), cross-entropy; deployment reads no task. 0: none
