@@ -83,17 +83,37 @@ def robot_from_args(
     return make_robot(args.backend, scene, rate_hz, args.port, args.baud, args.calibration, embodiment)
 
 
-def record_events(robot: Robot, writer, clock: Callable[[], float] | None = None) -> None:
-    """Log ``robot``'s own events into ``writer`` (an ``EpisodeWriter``). With ``clock`` (the
-    recording's time, s) events are stamped by it and keep the robot's time as ``robot_time``."""
-    if clock is None:
-        robot.set_event_sink(writer.log_event)
-        return
+class EventRecorder:
+    """Logs a robot's own events into an episode writer, stamped by ``clock`` (the recording's
+    time, s; the robot's time kept as ``robot_time``) or, without one, by the robot's time minus
+    ``offset``. :attr:`last_t` is the latest time logged, so an ``end`` event can follow it."""
 
-    def sink(t: float, kind: str, **fields) -> None:
-        writer.log_event(clock(), kind, robot_time=round(t, 6), **fields)
+    def __init__(self, writer, clock: Callable[[], float] | None = None, offset: float = 0.0) -> None:
+        self.writer, self.clock, self.offset = writer, clock, offset
+        self.last_t = 0.0
 
-    robot.set_event_sink(sink)
+    def __call__(self, t: float, kind: str, **fields) -> None:
+        if self.clock is not None:
+            fields["robot_time"] = round(t, 6)
+            t = self.clock()
+        else:
+            t = t - self.offset
+        t = max(t, self.last_t)
+        self.writer.log_event(t, kind, **fields)
+        self.last_t = t
+
+    def end_time(self, t: float) -> float:
+        """``t``, or later if an event was logged after it."""
+        return max(t, self.last_t)
+
+
+def record_events(
+    robot: Robot, writer, clock: Callable[[], float] | None = None, offset: float = 0.0
+) -> EventRecorder:
+    """Route ``robot``'s own events into ``writer`` (an ``EpisodeWriter``); see :class:`EventRecorder`."""
+    recorder = EventRecorder(writer, clock, offset)
+    robot.set_event_sink(recorder)
+    return recorder
 
 
 def wall_clock() -> Callable[[], float]:

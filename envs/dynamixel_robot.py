@@ -96,6 +96,7 @@ class DynamixelRobot(Robot):
     def __init__(self, config: DynamixelConfig) -> None:
         self.config = config
         self.control_dt = 1.0 / config.control_hz
+        self.paced = config.realtime
         self.calibration = config.calibration
         self.bus = DynamixelBus(config.port, config.baud, self.calibration.ids)
         self.filter = CommandFilter(self.control_dt, config.safety)

@@ -64,6 +64,8 @@ class Robot(ABC):
     joint_names: tuple[str, ...] = JOINT_NAMES
     control_dt: float
     has_arm: bool
+    paced: bool = False
+    """Whether :meth:`step` itself waits for the wall clock (hardware); a loop then must not."""
     _event_sink: EventSink | None = None
 
     @property

@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
     "keyframe": ("recorders.keyframe_cli", "author, play and export keyframe motions"),
     "viz": ("handroid_data.viz_cli", "inspect an episode in Rerun"),
+    "run": ("policies.run_cli", "run a trained policy on the simulated or the real robot, at its rate"),
     "calibrate": ("envs.calibrate_cli", "measure each servo's zero and direction (calibration file)"),
     "fake-bus": ("envs.fake_bus_cli", "emulate the robot's Dynamixel bus on a pty (simulated physics)"),
 }

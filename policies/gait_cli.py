@@ -3,7 +3,8 @@
     handroid gait plan [--vx 0.05] [--vy 0] [--yaw-rate 0] [--duration 12] [--cycle 1.0]
                        [--ratio 2] [--step-height 0.01] [--crouch 0.02] [--com-height H] [--fps 50]
                        [--footsteps steps.json] --out ref.npz [--plot plot.png]
-    handroid gait play ref.npz --backend sim [--policy DIR] [--record EPISODE.mcap] [--json result.json]
+    handroid gait play ref.npz [--backend sim|dynamixel --port PORT] [--policy DIR] [--record EPISODE.mcap]
+                       [--json result.json]
 
 ``plan`` runs the planner (footsteps, ZMP preview control, swing feet) and the per-frame mink
 IK, prints the reference's checks (ZMP margins, CoM error, stance slip, swing error, joint
@@ -16,7 +17,10 @@ refused (exit status 2, nothing written) with the reasons and the feasible range
 prints the distance walked, the time until a fall and the tracking errors; with ``--policy``
 a trained tracking policy (``handroid train track``) closes the loop on the same reference;
 ``--record`` writes the rollout as an MCAP episode (source ``policy`` with a policy, else
-``keyframe``: a played motion) that ``handroid viz`` and ``convert`` take.
+``keyframe``: a played motion) that ``handroid viz`` and ``convert`` take. ``--backend dynamixel
+--port PORT`` plays it on the real robot (or the bus emulator): first a 2 s move to the first
+frame, then the frames at their rate through the safety layer; only what the robot measures is
+reported (joint errors, the torso IMU's tilt).
 """
 
 from __future__ import annotations
@@ -30,7 +34,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from policies.gait.playback import BACKENDS
+from envs.backends import add_backend_arguments
+from handroid_data.errors import HandroidError
 
 EXIT_INFEASIBLE = 2
 
@@ -76,7 +81,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     play = sub.add_parser("play", help="play a reference open-loop", description="play a reference open-loop")
     play.add_argument("reference", type=Path, help="reference motion (.npz)")
-    play.add_argument("--backend", choices=BACKENDS, default="sim", help="where to play it")
+    add_backend_arguments(play)
     play.add_argument("--policy", type=Path, help="tracking policy folder: play closed-loop")
     play.add_argument("--record", type=Path, help="also record the rollout as an MCAP episode here")
     play.add_argument("--json", type=Path, help="also write the figures as JSON here")
@@ -145,6 +150,8 @@ def _play(args: argparse.Namespace) -> int:
     from policies.gait.playback import play_open_loop
 
     reference = ReferenceMotion.load(args.reference)
+    if args.backend != "sim":
+        return _play_on_robot(args, reference)
     if args.policy is not None:
         return _play_closed_loop(args, reference)
     if args.record is not None:
@@ -205,6 +212,67 @@ def _record(args: argparse.Namespace, reference, controller):
         result = run_episode(reference, controller, writer=writer)
     print(f"recorded {args.record}")
     return result
+
+
+def _play_on_robot(args: argparse.Namespace, reference) -> int:
+    """The reference on the robot of ``--backend`` (open loop, or with ``--policy``)."""
+    from envs.backends import robot_from_args
+    from policies.gait.playback import play_on_robot
+
+    robot = robot_from_args(args, "humanoid", reference.fps, embodiment="humanoid")
+    try:
+        if args.policy is not None:
+            figures = _policy_on_robot(args, reference, robot)
+        else:
+            result = _open_loop_on_robot(args, reference, robot, play_on_robot)
+            figures = result.to_dict()
+            print(f"{args.reference} on {args.backend}: {result.line()}")
+    finally:
+        robot.close()
+    if args.json is not None:
+        _write_json(args.json, {"reference": str(args.reference), "backend": args.backend, **figures})
+    return 0
+
+
+def _open_loop_on_robot(args, reference, robot, play_on_robot):
+    if args.record is None:
+        return play_on_robot(reference, robot)
+    from envs.backends import record_events
+    from policies.tracking.evaluate import open_recording
+
+    with open_recording(args.record, f"track {args.reference.name}", "keyframe") as writer:
+        record_events(robot, writer, offset=robot.read_state().time)
+        try:
+            return play_on_robot(reference, robot, writer)
+        finally:
+            robot.close()
+            robot.set_event_sink(None)
+
+
+def _policy_on_robot(args, reference, robot) -> dict:
+    import dataclasses
+
+    import torch
+
+    from policies.deploy import load_policy, run_policy
+
+    torch.set_num_threads(1)
+    loaded = load_policy(args.policy)
+    if loaded.kind != "tracking":
+        raise HandroidError(
+            f"--policy: expected a tracking policy folder, {args.policy} is a {loaded.kind} policy"
+        )
+    loaded = dataclasses.replace(loaded, policy=dataclasses.replace(loaded.policy, motion=reference))
+    if args.record is None:
+        stats = run_policy(robot, loaded)
+    else:
+        from policies.tracking.evaluate import open_recording
+
+        with open_recording(args.record, f"track {args.reference.name}", "policy") as writer:
+            stats = run_policy(robot, loaded, writer=writer)
+        print(f"recorded {args.record}")
+    print(f"{args.reference} on {args.backend} with {args.policy}: {stats.line()}")
+    return stats.summary()
 
 
 def _write_json(path: Path, payload: dict) -> None:

@@ -279,12 +279,12 @@ def record(
     robot = make_robot(backend, motion.embodiment, motion.rate_hz, **hardware)
     try:
         with EpisodeWriter(path, meta) as writer:
-            record_events(robot, writer)
+            events = record_events(robot, writer)
             try:
                 return play(motion, robot, writer, lead_in_s=lead_in_s, hold_s=hold_s)
             except SafetyStop as stop:
                 robot.close()
-                writer.log_event(robot.read_state().time, "end", safety_stop=str(stop))
+                writer.log_event(events.end_time(robot.read_state().time), "end", safety_stop=str(stop))
                 raise
             finally:
                 robot.close()  # inside the recording: its torque-off event is logged

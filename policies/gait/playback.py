@@ -19,7 +19,8 @@ from handroid_data.errors import HandroidError
 from handroid_data.reference_motion import ReferenceMotion, start_qpos
 from handroid_data.spec import SPEC
 
-BACKENDS: tuple[str, ...] = ("sim",)
+BACKENDS: tuple[str, ...] = ("sim", "dynamixel")
+"""``sim``: :func:`play_open_loop` in the humanoid scene; any other backend: :func:`play_on_robot`."""
 FALL_TILT = math.radians(45.0)  # rad, anchor z axis from world up
 FALL_HEIGHT = 0.6  # fraction of the anchor's starting height
 TRAVEL_MIN = 0.01  # m: a reference travelling less turns in place; distance is then undirected
@@ -82,9 +83,9 @@ def _yaw(mat: np.ndarray) -> float:
 
 def play_open_loop(reference: ReferenceMotion, backend: str = "sim") -> PlaybackResult:
     """Play ``reference`` open-loop on the humanoid scene and measure it (module docstring)."""
-    if backend not in BACKENDS:
+    if backend != "sim":
         raise HandroidError(
-            f"gait play: field 'backend': expected one of {list(BACKENDS)}, found {backend!r}"
+            f"gait play: field 'backend': expected 'sim' (other backends: play_on_robot), found {backend!r}"
         )
     from envs.sim_robot import SimRobot
 
@@ -168,3 +169,77 @@ def _quat_mat(quat: np.ndarray) -> np.ndarray:
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, quat)
     return mat.reshape(3, 3)
+
+
+@dataclass(frozen=True)
+class RobotPlaybackResult:
+    """Open-loop playback on a robot that measures only itself (the hardware backend): joints
+    and, when it reports one, the torso IMU. Angles in rad."""
+
+    frames: int
+    simulated: float  # s of reference played
+    joint_rms: float  # over the humanoid's active joints and the frames
+    leg_joint_rms: float  # over the legs (modules III and IV) and the hip yaw
+    max_tilt: float | None  # torso tilt from upright (None without an IMU)
+    fell: bool | None  # tilt past 45 deg (None without an IMU)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def line(self) -> str:
+        tilt = "no IMU" if self.max_tilt is None else f"max tilt {math.degrees(self.max_tilt):.1f} deg"
+        fall = "" if self.fell is None else ("; FELL" if self.fell else "; stayed upright")
+        return (
+            f"{self.frames} frames ({self.simulated:.2f} s); RMS joint error {self.joint_rms:.3f} rad "
+            f"(legs {self.leg_joint_rms:.3f} rad); {tilt}{fall}"
+        )
+
+
+def play_on_robot(
+    reference: ReferenceMotion, robot, writer=None, lead_in_s: float = 2.0
+) -> RobotPlaybackResult:
+    """Move ``robot`` to the reference's first frame (cosine ramp over ``lead_in_s``), then command
+    every frame at the reference's rate and measure the joints (and the torso IMU's tilt)."""
+    if abs(robot.control_dt * reference.fps - 1.0) > 1e-6:
+        raise HandroidError(
+            f"gait play: field 'fps': the robot runs at {1.0 / robot.control_dt:g} Hz, "
+            f"the reference at {reference.fps:g}"
+        )
+    from policies.deploy import lead_in
+
+    state = lead_in(robot, np.array(reference.joint_pos[0]), lead_in_s)
+    active = [SPEC.index(n) for n in SPEC.embodiment("humanoid").active]
+    legs = [
+        SPEC.index(j.name)
+        for j in SPEC.joints
+        if j.module in ("III", "IV") or j.roles["humanoid"] == "hip_yaw"
+    ]
+    joint_sq, leg_sq, tilts = [], [], []
+    t0 = state.time
+    if writer is not None:
+        writer.log_event(0.0, "start", task=f"open-loop reference ({reference.num_frames} frames)")
+    for k in range(1, reference.num_frames):
+        robot.command(reference.joint_pos[k])
+        state = robot.step()
+        err = state.position - reference.joint_pos[k]
+        joint_sq.append(np.mean(err[active] ** 2))
+        leg_sq.append(np.mean(err[legs] ** 2))
+        if "torso" in state.imu:
+            w, x, y, _ = state.imu["torso"].quat
+            tilts.append(math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x * x + y * y)))))
+        if writer is not None:
+            writer.log_joint_commands(state.time - t0, reference.joint_pos[k])
+            writer.log_joint_states(state.time - t0, state.position, state.velocity, state.effort)
+            for name, imu in state.imu.items():
+                writer.log_imu(name, state.time - t0, imu.quat, imu.angular_velocity, imu.linear_acceleration)
+    max_tilt = max(tilts) if tilts else None
+    if writer is not None:
+        writer.log_event(state.time - t0, "end")
+    return RobotPlaybackResult(
+        frames=reference.num_frames,
+        simulated=(reference.num_frames - 1) / reference.fps,
+        joint_rms=float(np.sqrt(np.mean(joint_sq))),
+        leg_joint_rms=float(np.sqrt(np.mean(leg_sq))),
+        max_tilt=max_tilt,
+        fell=None if max_tilt is None else max_tilt > FALL_TILT,
+    )

@@ -1,0 +1,97 @@
+"""``handroid run``: a shipped tracking policy on the simulated robot and on the Dynamixel backend
+against the bus emulator (recorded, converted), the command sources, and the errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+
+import numpy as np
+import pytest
+
+from envs.fake_bus_process import FakeBusProcess
+from handroid_data.cli import main
+from handroid_data.episode_reader import EpisodeReader
+from policies.commands import CommandError, FileCommands, GamepadCommands, KeyboardCommands
+from policies.deploy import DeployError, load_policy
+
+SQUAT = "assets/policies/track_squat"
+LOW, HIGH = np.array([-0.1, -0.1, -0.5]), np.array([0.3, 0.1, 0.5])
+
+
+@pytest.mark.slow
+def test_run_on_sim_follows_the_reference(capsys):
+    assert main(["run", "--policy", SQUAT, "--backend", "sim", "--fast", "--seconds", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "(tracking) on sim: 100 ticks" in out and "ended by seconds" in out
+
+
+@pytest.mark.slow
+def test_run_on_the_emulated_bus_is_recorded_and_converts(tmp_path, capsys):
+    from handroid_data.convert import convert
+
+    episode = tmp_path / "run.mcap"
+    with FakeBusProcess("humanoid") as bus:
+        code = main(
+            ["run", "--policy", SQUAT, "--backend", "dynamixel", "--port", bus.port, "--seconds", "3"]
+            + ["--record", str(episode)]
+        )
+        assert code == 0
+        assert not any(bus.status()["torque"])  # the end of the run turned torque off
+    out = capsys.readouterr().out
+    assert "(tracking) on dynamixel: 150 ticks at 50.0 Hz" in out and "0 late" in out
+    events = EpisodeReader(episode).events()
+    kinds = [(e["kind"], e.get("reason")) for e in events]
+    assert kinds[0] == ("start", None) and ("safety", "close") in kinds and kinds[-1][0] == "end"
+    report = convert([episode], tmp_path / "dataset", fps=50, progress=False)
+    assert report.written == 1
+
+
+def test_policy_errors_name_what_is_missing(tmp_path, capsys):
+    assert main(["run", "--policy", str(tmp_path)]) == 2
+    assert "not a policy folder: expected policy.pt and config.json" in capsys.readouterr().err
+    assert main(["run", "--policy", SQUAT, "--commands", "keyboard"]) == 2
+    assert "--commands: only for a velocity policy" in capsys.readouterr().err
+    assert main(["run", "--policy", SQUAT, "--backend", "dynamixel"]) == 2
+    assert "--port: expected the servo bus's serial device" in capsys.readouterr().err
+    assert main(["run", "--policy", SQUAT, "--backend", "dynamixel", "--port", str(tmp_path / "tty")]) == 2
+    assert "cannot open the serial port" in capsys.readouterr().err
+    assert load_policy(SQUAT).kind == "tracking"
+    with pytest.raises(DeployError, match="grasp policy runs in its simulated task"):
+        from policies.deploy import run_policy
+
+        loaded = load_policy("assets/policies/grasp_diffusion")
+        run_policy(None, loaded)
+
+
+def test_file_commands_hold_each_row_and_finish(tmp_path):
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"commands": [[0, 0.1, 0, 0], [2.0, 0.5, 0, -1.0], [4.0, 0, 0, 0]]}))
+    c = FileCommands(path, LOW, HIGH)
+    assert c.poll(1.0).tolist() == [0.1, 0, 0] and not c.finished
+    assert c.poll(3.0).tolist() == [0.3, 0, -0.5]  # clipped to the trained ranges
+    assert c.poll(4.0).tolist() == [0, 0, 0] and c.finished
+    bad = tmp_path / "c.csv"
+    bad.write_text("0,0,0,0\n1,0.1,0,0\n0.5,0,0,0\n")
+    with pytest.raises(CommandError, match=r"c\.csv: row 3: t must increase"):
+        FileCommands(bad, LOW, HIGH)
+
+
+def test_keyboard_and_gamepad_commands(tmp_path):
+    r, w = os.pipe()
+    with os.fdopen(r) as stream:
+        keys = KeyboardCommands(LOW, HIGH, stream)
+        os.write(w, b"wwwqa")
+        assert np.allclose(keys.poll(0.0), [0.06, 0.02, 0.1])
+        os.write(w, b" ")
+        assert np.allclose(keys.poll(0.1), 0.0)
+    os.close(w)
+    fifo = tmp_path / "js0"
+    os.mkfifo(fifo)
+    pad = GamepadCommands(LOW, HIGH, fifo)
+    writer = os.open(fifo, os.O_WRONLY)
+    os.write(writer, struct.pack("IhBB", 0, -32767, 0x02, 1) + struct.pack("IhBB", 0, 32767, 0x02, 3))
+    assert np.allclose(pad.poll(0.0), [0.3, 0.0, -0.5])  # stick forward: full vx; right: turn right
+    os.close(writer)
+    pad.close()
