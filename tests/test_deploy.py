@@ -45,7 +45,7 @@ def test_run_on_the_emulated_bus_is_recorded_and_converts(tmp_path, capsys):
     kinds = [(e["kind"], e.get("reason")) for e in events]
     assert kinds[0] == ("start", None) and ("safety", "close") in kinds and kinds[-1][0] == "end"
     report = convert([episode], tmp_path / "dataset", fps=50, progress=False)
-    assert report.written == 1
+    assert report.written and report.episodes == 1
 
 
 def test_policy_errors_name_what_is_missing(tmp_path, capsys):

@@ -1,0 +1,60 @@
+"""Recordings made through the Dynamixel backend against the bus emulator: a teleop episode, one
+cut short by an injected fault (torque off, the safety event and the end that names it), and a
+keyframe playback; each converts to a LeRobot dataset."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+from envs.fake_bus_process import FakeBusProcess
+from handroid_data.cli import main
+from handroid_data.convert import convert
+from handroid_data.episode_reader import EpisodeReader
+
+pytestmark = pytest.mark.slow
+
+
+def _teleop(bus: FakeBusProcess, out, seconds: float = 2.0) -> int:
+    return main(
+        ["record", "teleop", "--source", "synthetic", "--backend", "dynamixel", "--port", bus.port]
+        + ["--scene", "hand_fixed", "--seconds", str(seconds), "--rate", "30", "--out", str(out)]
+    )
+
+
+def test_teleop_through_the_emulator_records_converts_and_survives_a_fault(tmp_path, capsys):
+    with FakeBusProcess("hand_fixed") as bus:
+        assert _teleop(bus, tmp_path / "ok") == 0
+        assert "60 ticks" in capsys.readouterr().out
+        assert not any(bus.status()["torque"])
+        heat = threading.Timer(1.0, bus.command, ["heat 7 100"])
+        heat.start()
+        assert _teleop(bus, tmp_path / "fault", seconds=6.0) == 2
+        heat.join()
+        bus.command("clear")
+    err = capsys.readouterr().err
+    assert "torque off: torque_off: temperature at servo ID 7 (joint m2_flex2)" in err
+    (cut,) = sorted((tmp_path / "fault").glob("*.mcap"))
+    events = EpisodeReader(cut).events()
+    safety = [e for e in events if e["kind"] == "safety" and e["action"] == "torque_off"]
+    assert safety[0]["reason"] == "temperature" and safety[0]["servo_id"] == 7
+    assert events[-1]["kind"] == "end" and "temperature" in events[-1]["safety_stop"]
+    episodes = sorted((tmp_path / "ok").glob("*.mcap")) + [cut]
+    report = convert(episodes, tmp_path / "dataset", fps=30, progress=False)
+    assert report.written and report.episodes == 2 and not report.skipped
+
+
+def test_keyframe_playback_through_the_emulator_converts(tmp_path, capsys):
+    with FakeBusProcess("humanoid") as bus:
+        code = main(
+            ["keyframe", "play", "assets/keyframes/squat.json", "--backend", "dynamixel", "--port", bus.port]
+            + ["--lead-in", "0.5", "--hold", "0.5", "--out", str(tmp_path / "eps")]
+        )
+        assert code == 0
+    assert "recorded" in capsys.readouterr().out
+    (episode,) = sorted((tmp_path / "eps").glob("*.mcap"))
+    kinds = [e["kind"] for e in EpisodeReader(episode).events()]
+    assert kinds[0] == "start" and "end" in kinds and kinds[-1] == "safety"  # torque off at close
+    report = convert([episode], tmp_path / "dataset", progress=False)
+    assert report.written and report.episodes == 1
