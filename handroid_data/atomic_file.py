@@ -1,4 +1,4 @@
-"""Writing a file so that it appears complete or not at all (DESIGN §3)."""
+"""Writing a file so that it appears complete or not at all (``docs/architecture.md`` §3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""One MCAP episode as fixed-rate LeRobot frames (DESIGN §5, ``docs/dataset_format.md``).
+"""One MCAP episode as fixed-rate LeRobot frames (``docs/architecture.md`` §5.2,
+``docs/dataset_format.md``).
 
 Which streams are required follows from the recording (:class:`StreamLayout`): the Handroid
 joint states and commands always; the arm, end-effector, object and operator streams when the

@@ -1,7 +1,8 @@
 """Reference motions: the time-indexed trajectories that the RL tracking policy follows.
 
-One ``.npz`` file per motion (DESIGN section 5), written by the ZMP gait planner and by the
-keyframe exporter. All arrays are in the world frame (z up), SI units, quaternions ``wxyz``:
+One ``.npz`` file per motion (``docs/architecture.md`` §5.3), written by the ZMP gait planner
+and by the keyframe exporter. All arrays are in the world frame (z up), SI units, quaternions
+``wxyz``:
 
 =============== ============ ==========================================================
 key             shape        meaning

@@ -7,7 +7,8 @@
 * :func:`physics_preview` is :func:`play` on the simulated backend, keeping every tick's MuJoCo
   ``qpos`` so that a viewer can replay what physics did.
 * :func:`export_reference`, :func:`export_mcap` and :func:`export_lerobot` hand a motion to
-  training: a DESIGN section 5 reference ``.npz``, an MCAP episode, or a LeRobot v3 dataset.
+  training: a reference ``.npz`` (``docs/architecture.md`` §5.3), an MCAP episode, or a
+  LeRobot v3 dataset.
 
 Upright means: torso tilt (its z axis against world up, from the torso IMU) at most
 :data:`MAX_TILT_DEG`, and hip-link height at least :data:`MIN_HEIGHT_RATIO` of its height at the
@@ -342,7 +343,7 @@ def floor_qpos(model, joint_q: np.ndarray, clearance: float = 0.0005) -> np.ndar
 
 
 def export_reference(motion: KeyframeMotion, path: str | os.PathLike[str], root: str = "floor"):
-    """Write the motion as a reference ``.npz`` (DESIGN section 5) and return it.
+    """Write the motion as a reference ``.npz`` (``docs/architecture.md`` §5.3) and return it.
 
     The dense trajectory (at ``rate_hz``) is replayed in the humanoid model: with
     ``root="floor"`` kinematically (joints exactly as authored, root placed by

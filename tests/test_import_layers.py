@@ -1,4 +1,5 @@
-"""Imports run one way: ``handroid_data`` <- ``envs`` <- ``recorders``, ``policies`` (DESIGN §2).
+"""Imports run one way: ``handroid_data`` <- ``envs`` <- ``recorders``, ``policies``
+(``docs/architecture.md`` §2).
 
 Every ``.py`` file of the four packages is parsed with :mod:`ast`; every ``import`` and
 ``from ... import`` of those packages is collected at any nesting level (a lazy import inside a
@@ -223,7 +224,7 @@ def test_layer_rule_on_small_edges() -> None:
 def test_no_module_imports_a_higher_layer() -> None:
     """``handroid_data`` <- ``envs`` <- ``recorders``, ``policies``; the top two stay apart."""
     bad = layer_violations(import_edges(module_files()), KNOWN_CROSS_IMPORTS)
-    assert not bad, "imports against the layering (DESIGN §2):\n  " + "\n  ".join(map(str, bad))
+    assert not bad, "imports against the layering (docs/architecture.md §2):\n  " + "\n  ".join(map(str, bad))
 
 
 def test_known_cross_imports_still_exist() -> None:

@@ -1,4 +1,5 @@
-"""Physical behaviour of the scenes under the servo model (DESIGN §4, foundation issue)."""
+"""Physical behaviour of the scenes under the servo model (``docs/architecture.md`` §4,
+foundation issue)."""
 
 import numpy as np
 

@@ -213,8 +213,9 @@ def test_viewer_reads_the_models_envs_loads() -> None:
 
 
 def test_importing_viz_pulls_in_no_other_package() -> None:
-    """DESIGN §2: ``handroid_data`` never imports ``envs`` / ``recorders`` / ``policies``
-    (``tests/test_import_layers.py`` checks every import; this checks what importing does)."""
+    """``handroid_data`` never imports ``envs`` / ``recorders`` / ``policies``
+    (``docs/architecture.md`` §2; ``tests/test_import_layers.py`` checks every import, this
+    checks what importing does)."""
     import subprocess
     import sys
 

@@ -4,7 +4,8 @@ Geometry goes in once as static data; everything that changes is sent as whole c
 ``send_columns`` (one call per entity), on two timelines: ``time`` (duration, s since the
 episode start) and ``frame`` (the robot frame; a slower stream gets the frame at or before
 its sample). Entity paths are in :mod:`handroid_data.viz.layout`. Rerun wants quaternions
-``xyzw``: the project's ``wxyz`` are converted here, at the boundary (DESIGN §3).
+``xyzw``: the project's ``wxyz`` are converted here, at the boundary
+(``docs/architecture.md`` §3).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ quaternions wxyz.
 
 The models are the scene MJCF files that ``envs`` builds from the spec and ships in
 ``assets/mjcf`` (``envs.scenes.export_scenes``); they are read here with mujoco alone, so the
-viewer needs nothing from ``envs`` (DESIGN §2).
+viewer needs nothing from ``envs`` (``docs/architecture.md`` §2).
 """
 
 from __future__ import annotations
