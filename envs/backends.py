@@ -106,6 +106,10 @@ class EventRecorder:
         """``t``, or later if an event was logged after it."""
         return max(t, self.last_t)
 
+    def not_before(self, t: float) -> None:
+        """Stamp later events at ``t`` or after (the caller logged an event at ``t``)."""
+        self.last_t = max(self.last_t, t)
+
 
 def record_events(
     robot: Robot, writer, clock: Callable[[], float] | None = None, offset: float = 0.0

@@ -85,9 +85,11 @@ def _record(args: argparse.Namespace, source, robot):
         retargeter = Retargeter(side=args.hand)
         loop = TeleopLoop(source, robot, retargeter, wrist, writer, rate_hz=args.rate, realtime=not args.fast)
         clock = wall_clock() if not args.fast else None
-        record_events(robot, writer, clock)
+        events = record_events(robot, writer, clock)
         try:
             stats = loop.run(args.seconds, task=args.task)
+            # the loop's end event is at most a period after now: the torque off at close follows it
+            events.not_before((clock() if clock else robot.read_state().time) + 1.0 / args.rate)
         except SafetyStop as stop:
             robot.close()  # torque is off already; this delivers the last events
             writer.log_event(clock() if clock else robot.read_state().time, "end", safety_stop=str(stop))
