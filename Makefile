@@ -10,13 +10,14 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml plugins/lerobot_policy_handroid/pyproject.toml
+$(STAMP): pyproject.toml plugins/lerobot_policy_handroid/pyproject.toml plugins/lerobot_robot_handroid/pyproject.toml
 	@python="$$(scripts/find_python.sh)" || exit 1; \
 	echo "==> creating $(VENV) with $$python"; \
 	"$$python" -m venv $(VENV)
 	@echo "==> installing the toolkit and its dependencies (lerobot, torch, mujoco, ...)"
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet --progress-bar off -e ".[test]" -e plugins/lerobot_policy_handroid
+	$(PY) -m pip install --quiet --progress-bar off -e ".[test]" -e plugins/lerobot_policy_handroid \
+		-e plugins/lerobot_robot_handroid
 	@touch $(STAMP)
 
 demo: $(STAMP)

@@ -122,6 +122,7 @@ class DynamixelRobot(Robot):
         self.has_imu = False
         self._imu: ImuReading | None = None
         self._servo_watchdog_on = False
+        self._last_step: float | None = None
         self.connect()
 
     # --- connect ----------------------------------------------------------------------
@@ -232,10 +233,7 @@ class DynamixelRobot(Robot):
         self._deliver()
         self._raise_if_tripped()
         now = time.perf_counter()
-        if not self._servo_watchdog_on and self.config.servo_watchdog_s > 0:
-            units = max(1, min(127, round(self.config.servo_watchdog_s / dm.WATCHDOG_UNIT)))
-            self.bus.sync_write(dm.BUS_WATCHDOG, 1, np.full(len(SPEC.joints), units))
-            self._servo_watchdog_on = True
+        self._arm_servo_watchdog(now)
         sent, events = self.filter(self._target, self._sent, now - self._t0)
         self._emit(events)
         try:
@@ -268,9 +266,28 @@ class DynamixelRobot(Robot):
         self._raise_if_tripped()
         return state
 
+    def _arm_servo_watchdog(self, now: float) -> None:
+        """Set the servos' Bus Watchdog at the first step, and again after a pause long enough
+        for it to have fired (a fired watchdog refuses goals until it is written 0)."""
+        period = self.config.servo_watchdog_s
+        if period <= 0:
+            return
+        paused = self._last_step is not None and now - self._last_step > 0.8 * period
+        if not self._servo_watchdog_on or paused:
+            units = max(1, min(127, round(period / dm.WATCHDOG_UNIT)))
+            self.bus.sync_write(dm.BUS_WATCHDOG, 1, np.zeros(len(SPEC.joints)))
+            self.bus.sync_write(dm.BUS_WATCHDOG, 1, np.full(len(SPEC.joints), units))
+            self._servo_watchdog_on = True
+        self._last_step = now
+
     def read_state(self) -> RobotState:
         self._deliver()
         return self._state
+
+    @property
+    def last_sent(self) -> np.ndarray:
+        """The joint targets (27, rad / m) last written to the bus, after the safety clamps."""
+        return self._sent.copy()
 
     def set_event_sink(self, sink) -> None:
         super().set_event_sink(sink)
