@@ -46,9 +46,11 @@ def make_robot(
     baud: int = 1_000_000,
     calibration: Path | None = None,
     embodiment: str | None = None,
+    paced: bool = True,
 ) -> Robot:
     """The robot of ``backend`` controlled at ``rate_hz``: ``scene`` in simulation, the bus at
-    ``port`` on hardware (which must be in ``embodiment`` when one is given)."""
+    ``port`` on hardware (which must be in ``embodiment`` when one is given). ``paced``: the
+    hardware's step waits for the period (``False`` where the caller's loop keeps the rate)."""
     if backend == "sim":
         from envs.sim_robot import SimRobot
 
@@ -66,7 +68,8 @@ def make_robot(
     from envs.dynamixel_robot import DynamixelConfig, DynamixelRobot
 
     cal = Calibration.load(calibration) if calibration is not None else Calibration.nominal()
-    robot = DynamixelRobot(DynamixelConfig(port=port, baud=baud, control_hz=rate_hz, calibration=cal))
+    config = DynamixelConfig(port=port, baud=baud, control_hz=rate_hz, calibration=cal, realtime=paced)
+    robot = DynamixelRobot(config)
     if embodiment is not None and robot.embodiment != embodiment:
         robot.close()
         raise BackendError(
@@ -77,10 +80,10 @@ def make_robot(
 
 
 def robot_from_args(
-    args: argparse.Namespace, scene: str, rate_hz: float, embodiment: str | None = None
+    args: argparse.Namespace, scene: str, rate_hz: float, embodiment: str | None = None, paced: bool = True
 ) -> Robot:
     """:func:`make_robot` from the options of :func:`add_backend_arguments`."""
-    return make_robot(args.backend, scene, rate_hz, args.port, args.baud, args.calibration, embodiment)
+    return make_robot(args.backend, scene, rate_hz, args.port, args.baud, args.calibration, embodiment, paced)
 
 
 class EventRecorder:

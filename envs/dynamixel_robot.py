@@ -62,7 +62,8 @@ class DynamixelConfig:
         mainboard: Read the torso IMU from the mainboard (ID 200) each period, when it answers
             at connect (:mod:`envs.dxl_models`).
         torque_off_on_close: Turn torque off at :meth:`DynamixelRobot.close`.
-        realtime: ``step`` waits for the period to end (off only for throughput measurements).
+        realtime: ``step`` waits for the period to end (off where the caller's loop keeps the
+            rate: the teleop loop, lerobot's loops, throughput measurements).
     """
 
     port: str
@@ -256,8 +257,7 @@ class DynamixelRobot(Robot):
         state = self._decode(block, self._state, done - self._t0)
         self._state = state
         temperature = block.temperature.astype(float)
-        # write to answer longer than two periods (in real time; a throughput run has no period)
-        late = (done - now) - 2.0 * self.control_dt if self.config.realtime else 0.0
+        late = (done - now) - 2.0 * self.control_dt  # write to answer, longer than two periods
         checks = self.monitor.check(
             state.time, block.ok, block.alert, temperature, block.first_missing, late, imu_ok
         )

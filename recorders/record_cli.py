@@ -54,7 +54,8 @@ def _teleop(args: argparse.Namespace) -> int:
         raise SourceError("--seconds: a synthetic operator never ends; give the episode length")
     source = open_source(args.source, seed=args.seed)
     source.side = args.hand
-    robot = robot_from_args(args, args.scene, args.rate, embodiment=SCENE_EMBODIMENT[args.scene])
+    # the teleop loop keeps the rate itself: the hardware's step must not wait a second time
+    robot = robot_from_args(args, args.scene, args.rate, embodiment=SCENE_EMBODIMENT[args.scene], paced=False)
     try:
         stats, path = _record(args, source, robot)
     finally:

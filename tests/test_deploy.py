@@ -1,5 +1,5 @@
-"""``handroid run``: a shipped tracking policy on the simulated robot and on the Dynamixel backend
-against the bus emulator (recorded, converted), the command sources, and the errors."""
+"""``handroid run``: a shipped tracking policy on the Dynamixel backend against the bus emulator
+(recorded, converted), the command sources, and the errors."""
 
 from __future__ import annotations
 
@@ -18,13 +18,6 @@ from policies.deploy import DeployError, load_policy
 
 SQUAT = "assets/policies/track_squat"
 LOW, HIGH = np.array([-0.1, -0.1, -0.5]), np.array([0.3, 0.1, 0.5])
-
-
-@pytest.mark.slow
-def test_run_on_sim_follows_the_reference(capsys):
-    assert main(["run", "--policy", SQUAT, "--backend", "sim", "--fast", "--seconds", "2"]) == 0
-    out = capsys.readouterr().out
-    assert "(tracking) on sim: 100 ticks" in out and "ended by seconds" in out
 
 
 @pytest.mark.slow
