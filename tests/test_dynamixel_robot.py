@@ -71,6 +71,21 @@ def test_connect_configure_command_and_read_back(bus):
     assert events[-1]["action"] == "torque_off" and events[-1]["reason"] == "close"
 
 
+def test_embodiment_switch_drives_the_slides_through_their_pinions(bus):
+    robot, _ = connect(bus)
+    try:
+        assert robot.embodiment == "humanoid"
+        state = robot.switch_embodiment("hand", duration=1.5)
+        for _ in range(25):  # the slides' servos follow at their speed limit (52 mm/s)
+            robot.command(np.array(SPEC.default_pose("hand")))
+            state = robot.step()
+        assert robot.embodiment == "hand" and state.embodiment == "hand"
+        slides = state.position[[SPEC.index("m6_slide_ii"), SPEC.index("m6_slide_v")]]
+        assert np.allclose(slides, 0.075, atol=3e-3)
+    finally:
+        robot.close()
+
+
 def test_missing_and_wrong_servos_are_named_at_connect(bus):
     assert bus.command("silent 12").startswith("ok")
     assert bus.command("model 11 1220").startswith("ok")
