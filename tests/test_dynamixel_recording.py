@@ -1,6 +1,7 @@
-"""Recordings made through the Dynamixel backend against the bus emulator: a teleop episode, one
-cut short by an injected fault (torque off, the safety event and the end that names it), and a
-keyframe playback; each converts to a LeRobot dataset."""
+"""Recordings made through the Dynamixel backend against the bus emulator: a teleop episode,
+episodes cut short by injected faults (overheating, a servo off the bus, corrupted answers:
+torque off, the safety events and the end that names the stop), and a keyframe playback; each
+converts to a LeRobot dataset."""
 
 from __future__ import annotations
 
@@ -33,6 +34,14 @@ def test_teleop_through_the_emulator_records_converts_and_survives_a_fault(tmp_p
         assert _teleop(bus, tmp_path / "fault", seconds=6.0) == 2
         heat.join()
         bus.command("clear")
+        bus.command("temperature 7 30")
+        for fault in ("silent 20", "crc 1"):  # the bus errors: held, then torque off
+            timer = threading.Timer(1.0, bus.command, [fault])
+            timer.start()
+            assert _teleop(bus, tmp_path / fault.replace(" ", "_"), seconds=6.0) == 2
+            timer.join()
+            bus.command("clear")
+            bus.command("answer 20")
     err = capsys.readouterr().err
     assert "torque off: torque_off: temperature at servo ID 7 (joint m2_flex2)" in err
     (cut,) = sorted((tmp_path / "fault").glob("*.mcap"))
@@ -40,9 +49,15 @@ def test_teleop_through_the_emulator_records_converts_and_survives_a_fault(tmp_p
     safety = [e for e in events if e["kind"] == "safety" and e["action"] == "torque_off"]
     assert safety[0]["reason"] == "temperature" and safety[0]["servo_id"] == 7
     assert events[-1]["kind"] == "end" and "temperature" in events[-1]["safety_stop"]
-    episodes = sorted((tmp_path / "ok").glob("*.mcap")) + [cut]
+    for fault in ("silent_20", "crc_1"):
+        (episode,) = sorted((tmp_path / fault).glob("*.mcap"))
+        events = EpisodeReader(episode).events()
+        actions = [e["action"] for e in events if e["kind"] == "safety"]
+        assert actions.index("hold") < actions.index("torque_off")
+        assert events[-1]["kind"] == "end" and "bus error" in events[-1]["safety_stop"]
+    episodes = sorted(tmp_path.glob("*/*.mcap"))
     report = convert(episodes, tmp_path / "dataset", fps=30, progress=False)
-    assert report.written and report.episodes == 2 and not report.skipped
+    assert report.written and report.episodes == 4 and not report.skipped
 
 
 def test_keyframe_playback_through_the_emulator_converts(tmp_path, capsys):
