@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,6 +40,46 @@ def test_run_on_the_emulated_bus_is_recorded_and_converts(tmp_path, capsys):
     assert kinds[0] == ("start", None) and ("safety", "close") in kinds and kinds[-1][0] == "end"
     report = convert([episode], tmp_path / "dataset", fps=50, progress=False)
     assert report.written and report.episodes == 1
+
+
+def _untrained_velocity_policy(out: Path) -> Path:
+    """A velocity policy folder as `handroid train velocity` writes it, with untrained weights
+    (the run's timing does not depend on them)."""
+    import dataclasses
+
+    import torch
+    from rsl_rl.utils import resolve_class
+    from tensordict import TensorDict
+
+    from envs.velocity_task import VelocityConfig, actor_observation
+    from policies.rl_training import PPOSettings, _write_policy
+
+    task = VelocityConfig()
+    obs = actor_observation(task, np.zeros((1, 3)), np.zeros((1, 27)), np.zeros((1, 27)), np.zeros((1, 9)),
+                            np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]))  # fmt: skip
+    ppo = PPOSettings()
+    actor_class, cfg = resolve_class(ppo.runner_config()["actor"])
+    dummy = TensorDict({"policy": torch.zeros(1, obs.shape[1])}, batch_size=[1])
+    out.mkdir(parents=True)
+    _write_policy(actor_class(dummy, {"actor": ["policy"]}, "actor", 9, **cfg), ppo, out)
+    (out / "config.json").write_text(json.dumps({"task": dataclasses.asdict(task)}))
+    return out
+
+
+@pytest.mark.slow
+def test_a_velocity_policy_runs_on_the_emulated_bus_from_a_command_file(tmp_path, capsys):
+    folder = _untrained_velocity_policy(tmp_path / "velocity")
+    commands = tmp_path / "commands.csv"
+    commands.write_text("# t, vx, vy, yaw rate\n0,0.1,0,0\n1.0,0.2,0,0.3\n2.0,0,0,0\n")
+    with FakeBusProcess("humanoid") as bus:
+        code = main(["run", "--policy", str(folder), "--backend", "dynamixel", "--port", bus.port])
+        assert code == 2
+        assert "--commands: a velocity policy needs commands" in capsys.readouterr().err
+        code = main(["run", "--policy", str(folder), "--backend", "dynamixel", "--port", bus.port]
+                    + ["--commands", str(commands)])  # fmt: skip
+        assert code == 0
+    out = capsys.readouterr().out
+    assert "(velocity) on dynamixel:" in out and "ended by end" in out and " 0 late" in out
 
 
 def test_policy_errors_name_what_is_missing(tmp_path, capsys):
