@@ -22,6 +22,7 @@ import numpy as np
 
 from envs.franka import FLANGE_SITE, arm_model
 from handroid_data.arm_spec import ARM_HOME, ARM_JOINT_NAMES, ARM_JOINTS
+from handroid_data.errors import HandroidError, check_vector
 
 
 @dataclass(frozen=True)
@@ -43,13 +44,12 @@ class IKResult:
     converged: bool
 
 
+class ArmIKError(HandroidError):
+    """An arm IK input out of its domain (shape, finiteness, a model without the FR3)."""
+
+
 def _as_vector(name: str, value: np.ndarray | tuple[float, ...] | list[float], size: int) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {array.tolist()}")
-    return array
+    return check_vector(value, size, name, ArmIKError)
 
 
 def _rotation_angle(r_a: np.ndarray, r_b: np.ndarray) -> float:
@@ -89,14 +89,14 @@ class ArmIK:
     ) -> None:
         self.model = arm_model() if model is None else model
         if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, FLANGE_SITE) < 0:
-            raise ValueError(f"model has no site '{FLANGE_SITE}': build it with envs.franka.add_franka")
+            raise ArmIKError(f"model: expected a site '{FLANGE_SITE}' (build it with envs.franka.add_franka)")
         if dt <= 0.0:
-            raise ValueError(f"dt must be > 0 s, got {dt}")
+            raise ArmIKError(f"dt: expected > 0 s, got {dt}")
         joint_ids = []
         for name in ARM_JOINT_NAMES:
             jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
             if jid < 0:
-                raise ValueError(f"model has no joint '{name}': expected the FR3 joints {ARM_JOINT_NAMES}")
+                raise ArmIKError(f"model: no joint '{name}'; expected the FR3 joints {ARM_JOINT_NAMES}")
             joint_ids.append(jid)
         self._qadr = self.model.jnt_qposadr[joint_ids].copy()
         self._lower = self.model.jnt_range[joint_ids, 0].copy()
@@ -196,9 +196,9 @@ class ArmIK:
         target_quat = _as_vector("target_quat", target_quat, 4)
         norm = float(np.linalg.norm(target_quat))
         if norm < 1e-9:
-            raise ValueError(f"target_quat must be a unit quaternion (wxyz), got norm {norm}")
+            raise ArmIKError(f"target_quat: expected a unit quaternion (wxyz), got norm {norm}")
         if max_iters < 1:
-            raise ValueError(f"max_iters must be >= 1, got {max_iters}")
+            raise ArmIKError(f"max_iters: expected >= 1, got {max_iters}")
         if q_init is None:
             q_start = self._q_last
         else:

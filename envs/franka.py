@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from handroid_data.arm_spec import ARM_HOME, ARM_JOINT_NAMES, ARM_JOINTS, FLANGE_OFFSET
+from handroid_data.errors import HandroidError, check_vector
 
 BASE_BODY = "fr3_link0"
 LINK_BODIES: tuple[str, ...] = tuple(f"fr3_link{i}" for i in range(1, 8))
@@ -115,11 +116,12 @@ def _add_link_geoms(body: mujoco.MjsBody, link: int) -> None:
         )
 
 
+class FrankaModelError(HandroidError):
+    """A bad input to the FR3 model builders (a mount pose's shape, a spec without the arm)."""
+
+
 def _check_vector(name: str, value: Sequence[float], size: int) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {array.shape}")
-    return array
+    return check_vector(value, size, name, FrankaModelError)
 
 
 def add_franka(
@@ -183,8 +185,8 @@ def add_franka_actuators(spec: mujoco.MjSpec) -> None:
     names = {j.name for j in spec.joints}
     missing = [name for name in ARM_JOINT_NAMES if name not in names]
     if missing:
-        raise ValueError(
-            f"spec has no joints {missing}: call add_franka(spec, ...) before add_franka_actuators"
+        raise FrankaModelError(
+            f"spec: no joints {missing}; expected add_franka(spec, ...) called before add_franka_actuators"
         )
     for joint, kp, kv in zip(ARM_JOINTS, KP, KV, strict=True):
         actuator = spec.add_actuator(name=joint.name, target=joint.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)

@@ -27,7 +27,7 @@ from mujoco.batch import Batch
 from envs.handroid_body import TORSO
 from envs.scenes import scene_path
 from handroid_data.reference_motion import robot_root_joint
-from handroid_data.spec import SPEC
+from handroid_data.spec import SPEC, SpecError
 
 OBSERVED = np.array([SPEC.index(n) for n in SPEC.embodiment("humanoid").active])
 """Spec indices of the humanoid's 25 active joints (what an actor sees of the joints)."""
@@ -101,7 +101,7 @@ class HumanoidBatch:
         self.num_envs = num_envs
         self.substeps = int(round(control_dt / m.opt.timestep))
         if self.substeps < 1 or abs(self.substeps * m.opt.timestep - control_dt) > 1e-9:
-            raise ValueError(
+            raise SpecError(
                 f"HumanoidBatch: control_dt: expected a multiple of the {m.opt.timestep} s physics step, "
                 f"got {control_dt}"
             )
@@ -110,7 +110,7 @@ class HumanoidBatch:
         self.qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
         self.vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in SPEC.joint_names])
         if [m.actuator(n).id for n in SPEC.joint_names] != list(range(m.nu)):
-            raise ValueError(
+            raise SpecError(
                 "HumanoidBatch: expected the scene's actuators to be the 27 servos in spec order"
             )
         free = robot_root_joint(m)

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from handroid_data.errors import check_vector
 from handroid_data.spec import JOINT_NAMES, SPEC, EmbodimentName, SpecError
 
 
@@ -46,12 +47,7 @@ class RobotState:
 
 def check_targets(targets: np.ndarray, size: int, what: str) -> np.ndarray:
     """Return ``targets`` as a float array of shape ``(size,)`` or raise a named error."""
-    arr = np.asarray(targets, dtype=float)
-    if arr.shape != (size,):
-        raise SpecError(f"{what}: expected shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise SpecError(f"{what}: expected finite values, got {arr.tolist()}")
-    return arr
+    return check_vector(targets, size, what, SpecError)
 
 
 EventSink = Callable[..., Any]

@@ -9,7 +9,7 @@ from envs.handroid_body import IMU_SITES
 from envs.robot import ImuReading, Robot, RobotState, check_targets
 from envs.scenes import FLANGE_WELD, SCENE_EMBODIMENT, load_model
 from handroid_data.arm_spec import ARM_JOINT_NAMES
-from handroid_data.spec import SPEC
+from handroid_data.spec import SPEC, SpecError
 
 
 class SimRobot(Robot):
@@ -80,7 +80,7 @@ class SimRobot(Robot):
         self.data.ctrl[self._act] = check_targets(joint_targets, len(SPEC.joints), "joint_targets")
         if arm_targets is not None:
             if not self.has_arm:
-                raise ValueError(f"arm_targets: scene {self.scene!r} has no arm")
+                raise SpecError(f"arm_targets: expected none for scene {self.scene!r}, which has no arm")
             self.data.ctrl[self._arm_act] = check_targets(arm_targets, len(ARM_JOINT_NAMES), "arm_targets")
 
     def step(self) -> RobotState:
@@ -129,5 +129,5 @@ class SimRobot(Robot):
     def set_flange(self, attached: bool) -> None:
         """Energise (``True``) or release (``False``) the electromagnetic flange."""
         if self._weld < 0:
-            raise ValueError(f"set_flange: scene {self.scene!r} has no flange")
+            raise SpecError(f"set_flange: expected a scene with the flange (hand_on_arm), got {self.scene!r}")
         self.data.eq_active[self._weld] = int(attached)

@@ -8,9 +8,27 @@ the input without reading the code.
 
 from __future__ import annotations
 
+import numpy as np
+
 
 class HandroidError(ValueError):
     """Base of the project's input errors."""
+
+
+def check_vector(
+    value, size: int, what: str, error: type[HandroidError] = HandroidError, finite: bool = True
+) -> np.ndarray:
+    """``value`` as a float array of shape ``(size,)``, or ``error`` naming ``what`` (the
+    parameter) with the expected and the found shape, or the non-finite values."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{what}: expected {size} numbers, got {value!r}") from None
+    if array.shape != (size,):
+        raise error(f"{what}: expected shape ({size},), got {array.shape}")
+    if finite and not np.all(np.isfinite(array)):
+        raise error(f"{what}: expected finite values, got {array.tolist()}")
+    return array
 
 
 class RecordingError(HandroidError):

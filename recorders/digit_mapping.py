@@ -35,7 +35,7 @@ import numpy as np
 
 from envs.handroid_body import TIP_SITES
 from handroid_data.hand_keypoints import FINGER_CHAINS, FINGERTIPS
-from handroid_data.spec import SPEC
+from handroid_data.spec import SPEC, SpecError
 
 DIGITS = ("I", "II", "III", "IV", "V")  # modules of the thumb, index, middle, ring, little
 NOMINAL_DIGIT_LENGTHS = (0.100, 0.093, 0.104, 0.098, 0.078)
@@ -63,7 +63,7 @@ class DigitMapping:
 
     def __init__(self, model: mujoco.MjModel, side: str = "right"):
         if side not in _FINGER_AXES:
-            raise ValueError(f"side: expected 'right' or 'left', got {side!r}")
+            raise SpecError(f"side: expected 'right' or 'left', got {side!r}")
         self.side = side
         self.axes = np.stack([_THUMB_AXES[side]] + [_FINGER_AXES[side]] * 4)  # (5, 3, 3)
         self._signs = np.einsum("dii->di", self.axes)  # (5, 3): the axes maps are diagonal

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from envs.arm_ik import ArmIK, IKResult
+from envs.arm_ik import ArmIK, ArmIKError, IKResult
 from envs.franka import FLANGE_SITE, HOME_KEY, add_franka, add_franka_actuators, arm_model
 from handroid_data.arm_spec import ARM_HOME, ARM_JOINT_NAMES, ARM_JOINTS, FLANGE_OFFSET
 
@@ -136,16 +136,16 @@ def test_unreachable_target_is_reported_and_stays_within_limits(ik: ArmIK) -> No
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"target_pos": np.zeros(4)}, "target_pos must have shape (3,), got (4,)"),
-        ({"target_pos": np.zeros((1, 3))}, "target_pos must have shape (3,), got (1, 3)"),
-        ({"target_quat": np.ones(3)}, "target_quat must have shape (4,), got (3,)"),
-        ({"q_init": np.zeros(6)}, "q_init must have shape (7,), got (6,)"),
+        ({"target_pos": np.zeros(4)}, "target_pos: expected shape (3,), got (4,)"),
+        ({"target_pos": np.zeros((1, 3))}, "target_pos: expected shape (3,), got (1, 3)"),
+        ({"target_quat": np.ones(3)}, "target_quat: expected shape (4,), got (3,)"),
+        ({"q_init": np.zeros(6)}, "q_init: expected shape (7,), got (6,)"),
     ],
 )
 def test_bad_shapes_raise_with_expected_and_received(ik: ArmIK, kwargs: dict, message: str) -> None:
     args = {"target_pos": np.array([0.3, 0.0, 0.5]), "target_quat": np.array([0.0, 1.0, 0.0, 0.0])}
     args.update(kwargs)
-    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+    with pytest.raises(ArmIKError, match=f"^{re.escape(message)}$"):  # a HandroidError: no traceback
         ik.solve(**args)
 
 

@@ -35,7 +35,7 @@ def test_command_is_validated():
     bad[3] = np.nan
     with pytest.raises(SpecError, match=r"^joint_targets: expected finite values"):
         robot.command(bad)
-    with pytest.raises(ValueError, match="arm_targets: scene 'humanoid' has no arm"):
+    with pytest.raises(SpecError, match="arm_targets: expected none for scene 'humanoid', which has no arm"):
         robot.command(np.zeros(27), np.zeros(7))
 
 

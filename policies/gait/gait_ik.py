@@ -35,7 +35,7 @@ import numpy as np
 from envs.handroid_body import TORSO
 from handroid_data.reference_motion import ReferenceMotion, reference_from_qpos, robot_root_body
 from handroid_data.spec import SPEC
-from policies.gait.footsteps import Side
+from policies.gait.footsteps import GaitError, Side
 from policies.gait.planner import SOLE_SITES, GaitPlan
 
 LEG_MODULES = ("III", "IV")
@@ -102,8 +102,8 @@ class GaitIK:
     def __init__(self, model: mujoco.MjModel, settings: IKSettings | None = None) -> None:
         self.settings = w = settings or IKSettings()
         if robot_root_body(model) != ROOT:
-            raise ValueError(
-                f"GaitIK: Handroid's root must be body {ROOT} (mink's ComTask tracks it), "
+            raise GaitError(
+                f"GaitIK: model: expected Handroid's root to be body {ROOT} (mink's ComTask tracks it), "
                 f"found {robot_root_body(model)}"
             )
         self.model = model = copy.copy(model)  # the IK's own copy, with the knee limit

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from policies.gait.footsteps import ContactSchedule, Footstep, Side
+from policies.gait.footsteps import ContactSchedule, Footstep, GaitError, Side
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class SoleBox:
         """The box of ``geom`` seen from ``site`` (both on the same foot body)."""
         g, s = model.geom(geom), model.site(site)
         if model.geom_bodyid[g.id] != model.site_bodyid[s.id]:
-            raise ValueError(f"geom {geom!r} and site {site!r} are on different bodies")
+            raise GaitError(f"geom, site: expected one body, got {geom!r} and {site!r} on different ones")
         site_rot = np.zeros(9)
         mujoco.mju_quat2Mat(site_rot, s.quat)
         offset = site_rot.reshape(3, 3).T @ (g.pos - s.pos)
