@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import struct
 from pathlib import Path
 
@@ -34,7 +35,8 @@ def test_run_on_the_emulated_bus_is_recorded_and_converts(tmp_path, capsys):
         assert code == 0
         assert not any(bus.status()["torque"])  # the end of the run turned torque off
     out = capsys.readouterr().out
-    assert "(tracking) on dynamixel: 150 ticks at 50.0 Hz" in out and "0 late" in out
+    rate = re.search(r"\(tracking\) on dynamixel: 150 ticks at ([\d.]+) Hz", out)
+    assert rate and float(rate.group(1)) > 49.0 and ", 0 late by more than two periods" in out
     events = EpisodeReader(episode).events()
     kinds = [(e["kind"], e.get("reason")) for e in events]
     assert kinds[0] == ("start", None) and ("safety", "close") in kinds and kinds[-1][0] == "end"

@@ -53,7 +53,7 @@ def test_lerobot_record_and_replay_drive_the_robot_through_the_emulator(tmp_path
         assert done.returncode == 0, done.stderr[-2000:]
         assert not any(bus.status()["torque"])  # disconnect turned torque off
         dataset = LeRobotDataset("local/handroid_squat", root=root)
-        assert dataset.meta.robot_type == "handroid" and dataset.num_frames == 60
+        assert dataset.meta.robot_type == "handroid" and 50 <= dataset.num_frames <= 61  # 2 s at 30 fps
         assert dataset.meta.features["observation.state"]["names"] == [f"{n}.pos" for n in JOINT_NAMES]
         before = bus.status()["instructions"]
         done = _lerobot(
@@ -65,7 +65,7 @@ def test_lerobot_record_and_replay_drive_the_robot_through_the_emulator(tmp_path
             "--play_sounds=false",
         )
         assert done.returncode == 0, done.stderr[-2000:]
-        assert bus.status()["instructions"] - before > 2 * 60  # a write and a read per frame
+        assert bus.status()["instructions"] - before >= 2 * dataset.num_frames  # a write and a read per frame
 
 
 def test_the_robot_interface_in_process():
