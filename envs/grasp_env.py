@@ -10,7 +10,7 @@ terminates the episode; ``max_seconds`` truncates it.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypedDict
 
 import gymnasium as gym
 import numpy as np
@@ -32,6 +32,20 @@ from handroid_data.spec import SPEC
 
 ACTION_LOWER = np.array([j.lower for j in ARM_JOINTS] + [j.lower for j in SPEC.joints])
 ACTION_UPPER = np.array([j.upper for j in ARM_JOINTS] + [j.upper for j in SPEC.joints])
+
+
+class GraspObservation(TypedDict):
+    """One ``Handroid/Grasp-v0`` observation (robot base frame; float32 arrays).
+
+    ``state`` (34,): the 7 arm joints (rad) then the 27 Handroid joints (rad / m);
+    ``point_cloud`` (512, 3): the object's surface points, m; ``object_pose`` and ``ee_pose``
+    (7,): position (m) and quaternion (wxyz) of the object and the arm's flange.
+    """
+
+    state: np.ndarray
+    point_cloud: np.ndarray
+    object_pose: np.ndarray
+    ee_pose: np.ndarray
 
 
 class GraspEnv(gym.Env):
@@ -91,7 +105,7 @@ class GraspEnv(gym.Env):
             info,
         )
 
-    def _observation(self) -> dict[str, np.ndarray]:
+    def _observation(self) -> GraspObservation:
         state = self.robot.read_state()
         pos, quat = object_pose(self.robot.model, self.robot.data)
         ee_pos, ee_quat = flange_pose(self.robot.model, self.robot.data)

@@ -27,12 +27,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from envs.robot import Robot, RobotState
+from handroid_data.episode_sink import EpisodeSink
 from recorders.command_filter import servo_speed_limits, speed_limited
 from recorders.operator_frame import HandSource, OperatorFrame
 from recorders.retargeting import RESIDUAL_GROUPS, Retargeter
 from recorders.wrist_mapping import WristMapper
 
-TickHook = Callable[[float, RobotState, object], None]
+TickHook = Callable[[float, RobotState, "EpisodeSink | None"], None]
+"""``on_tick(t, state, sink)``: called after each tick with the state logged at ``t`` (s) and the
+loop's episode sink (``None`` when not recording); e.g. the grasp task logs the object there."""
 
 
 @dataclass
@@ -86,13 +89,27 @@ class TeleopStats:
 
 
 class TeleopLoop:
+    """The loop of the module docstring.
+
+    Args:
+        source: Operator frames (Vision Pro, a replay, a script).
+        robot: The robot the commands go to (simulated or real).
+        retargeter: Operator hand keypoints -> the 20 hand joints' targets.
+        wrist: The operator-wrist -> arm mapping and its IK; ``None``: no arm is driven.
+        writer: Where every canonical topic and event is logged; ``None``: nothing recorded.
+        rate_hz: Tick rate, 1/s.
+        realtime: Sleep to the tick times (a live operator); else run on simulated time.
+        stale_after: A frame older than this (s) holds the last command.
+        on_tick: Called after each tick (see :data:`TickHook`).
+    """
+
     def __init__(
         self,
         source: HandSource,
         robot: Robot,
         retargeter: Retargeter,
         wrist: WristMapper | None = None,
-        writer=None,
+        writer: EpisodeSink | None = None,
         rate_hz: float = 30.0,
         realtime: bool = True,
         stale_after: float = 0.25,
@@ -194,7 +211,9 @@ class TeleopLoop:
             self.stats.late_ticks += 1
         return now
 
-    def _follow(self, now: float, frame: OperatorFrame, state: RobotState, arm_cmd):
+    def _follow(
+        self, now: float, frame: OperatorFrame, state: RobotState, arm_cmd: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         start = time.perf_counter()
         result = self.retargeter(frame)
         self.stats.retarget_ms.append((time.perf_counter() - start) * 1000.0)
@@ -238,7 +257,7 @@ class TeleopLoop:
             keypoints, wrist = np.zeros_like(keypoints), np.eye(4)
         self.writer.log_operator_hand(t, keypoints, wrist, frame.valid)
 
-    def _log_command(self, t: float, hand_cmd: np.ndarray, arm_cmd) -> None:
+    def _log_command(self, t: float, hand_cmd: np.ndarray, arm_cmd: np.ndarray | None) -> None:
         if self.writer is None:
             return
         self.writer.log_joint_commands(t, hand_cmd)

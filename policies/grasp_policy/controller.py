@@ -20,6 +20,7 @@ from __future__ import annotations
 import warnings
 from collections import deque
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -29,6 +30,9 @@ from policies.grasp_policy.deployment import PAPER_DEPLOYMENT, Deployment
 from policies.grasp_policy.ensembling import TemporalEnsembler
 from policies.grasp_policy.flange_space import ARM_DOF, FlangeIK, flange_features
 from policies.grasp_policy.model import GraspPolicyModel
+
+if TYPE_CHECKING:
+    from envs.grasp_env import GraspObservation
 
 
 class ObservationError(HandroidError):
@@ -66,7 +70,7 @@ class GraspController:
         if self.ik is not None:
             self.ik.reset()
 
-    def _check(self, obs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _check(self, obs: GraspObservation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """State (34,), cloud (N, 3) and flange features (9,) of a checked observation."""
         cfg = self.model.cfg
         expected = {"state": (cfg.state_dim,), "point_cloud": (cfg.n_points, 3)}
@@ -96,7 +100,7 @@ class GraspController:
         chunk = self.model.predict_chunk(states, cloud, self.generator, flange, clock, self.anchor)
         return chunk[0].numpy().astype(np.float64)
 
-    def act(self, obs: dict) -> np.ndarray:
+    def act(self, obs: GraspObservation) -> np.ndarray:
         """Joint targets ``(action_dim,)`` (rad / m) for this control step."""
         state, cloud, flange = self._check(obs)
         # the flange pose (9,) is zeros in the joint action space; the clock unread without clock_frames
