@@ -110,9 +110,7 @@ class HumanoidBatch:
         self.qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
         self.vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in SPEC.joint_names])
         if [m.actuator(n).id for n in SPEC.joint_names] != list(range(m.nu)):
-            raise SpecError(
-                "HumanoidBatch: expected the scene's actuators to be the 27 servos in spec order"
-            )
+            raise SpecError("HumanoidBatch: expected the scene's actuators to be the 27 servos in spec order")
         free = robot_root_joint(m)
         self.root_qadr = int(m.jnt_qposadr[free])
         self.root_vadr = int(m.jnt_dofadr[free])
