@@ -58,10 +58,10 @@ def make_robot(
             raise BackendError(f"--port {port}: only for --backend dynamixel")
         return SimRobot(scene, control_hz=rate_hz)
     if backend != "dynamixel":
-        raise BackendError(f"--backend: expected one of {list(BACKENDS)}, got {backend!r}")
+        raise BackendError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
     if not port:
         raise BackendError(
-            "--port: expected the servo bus's serial device with --backend dynamixel "
+            "port: expected the servo bus's serial device with --backend dynamixel "
             "(e.g. /dev/ttyUSB0, or the path `handroid fake-bus` prints)"
         )
     from envs.dxl_calibration import Calibration

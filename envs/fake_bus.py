@@ -84,7 +84,7 @@ class FakeBus:
         self, scene: str = "humanoid", baud: int = 1_000_000, mounting: Mounting | None = None, seed: int = 0
     ) -> None:
         if baud not in dm.BAUD_CODES:
-            raise FakeBusError(f"--baud: expected one of {sorted(dm.BAUD_CODES)}, got {baud}")
+            raise FakeBusError(f"baud: expected one of {sorted(dm.BAUD_CODES)}, got {baud}")
         self.servos = [EmulatedServo(j.servo_id, dm.servo_model(j.actuator), baud) for j in SPEC.joints]
         self.index = {s.servo_id: i for i, s in enumerate(self.servos)}
         self.physics = ServoPhysics(scene, self.servos, mounting)

@@ -43,15 +43,37 @@ def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     return parser
 
 
+def _options(parser: argparse.ArgumentParser) -> set[str]:
+    """Every option string of ``parser`` and of its subcommands, recursively."""
+    found: set[str] = set()
+    for action in parser._actions:
+        found.update(action.option_strings)
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                found |= _options(sub)
+    return found
+
+
+def as_flag(message: str, options: set[str]) -> str:
+    """A library error names its parameter first (``fps: expected ...``); on the command line
+    the user typed the flag, so the message names that (``--fps: expected ...``) when the
+    subcommand has it."""
+    head, sep, rest = message.partition(": ")
+    flag = "--" + head.replace("_", "-")
+    return f"{flag}{sep}{rest}" if sep and head.isidentifier() and flag in options else message
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from handroid_data.errors import HandroidError
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser(argv).parse_args(argv)
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
     except HandroidError as exc:
-        print(f"handroid {args.command}: error: {exc}", file=sys.stderr)
+        command = parser._subparsers._group_actions[0].choices[args.command]
+        print(f"handroid {args.command}: error: {as_flag(str(exc), _options(command))}", file=sys.stderr)
         return 2
 
 

@@ -185,9 +185,9 @@ def convert(
 
     root = Path(out)
     if fps <= 0:
-        raise ConvertError(f"--fps: expected a positive integer, got {fps}")
+        raise ConvertError(f"fps: expected a positive integer, got {fps}")
     if max_gap_ms <= 0:
-        raise ConvertError(f"--max-gap-ms: expected a positive number, got {max_gap_ms}")
+        raise ConvertError(f"max_gap_ms: expected a positive number, got {max_gap_ms}")
     recordings = find_recordings(inputs)
     if not recordings:
         raise ConvertError("inputs: expected at least one MCAP file or folder")

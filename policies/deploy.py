@@ -194,7 +194,7 @@ def run_policy(
     if loaded.kind == "grasp":
         raise DeployError(f"{loaded.folder}: a grasp policy runs in its simulated task; use --backend sim")
     if loaded.kind == "velocity" and commands is None:
-        raise DeployError("--commands: a velocity policy needs commands (FILE, keyboard or gamepad)")
+        raise DeployError("commands: a velocity policy needs commands (FILE, keyboard or gamepad)")
     if abs(robot.control_dt * loaded.control_hz - 1.0) > 1e-6:
         raise DeployError(
             f"robot control period {robot.control_dt} s does not match the policy's {loaded.control_hz} Hz"

@@ -76,9 +76,7 @@ def evaluate(
         name = SCRIPTED
     else:
         if not Path(policy).is_dir():
-            raise HandroidError(
-                f"--policy: expected 'scripted' or a trained checkpoint folder, got {policy!r}"
-            )
+            raise HandroidError(f"policy: expected 'scripted' or a trained checkpoint folder, got {policy!r}")
         from policies.grasp_policy.rollout import evaluate_policy
 
         episodes = out / "episodes" if record else None

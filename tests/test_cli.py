@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from handroid_data.cli import COMMANDS, main
 from handroid_data.spec import SPEC
 
@@ -48,3 +50,19 @@ def test_model_check_rejects_unknown_check(capsys):
 def test_sim_rollout_prints_a_summary(capsys):
     assert main(["sim", "--scene", "humanoid", "--seconds", "1"]) == 0
     assert "humanoid: 1.0 s simulated" in capsys.readouterr().out
+
+
+def test_a_library_names_its_parameter_and_the_cli_the_flag(tmp_path, capsys) -> None:
+    from handroid_data.cli import as_flag
+    from handroid_data.convert import ConvertError, convert
+
+    with pytest.raises(ConvertError, match=r"^fps: expected a positive integer, got 0$"):
+        convert([str(tmp_path)], tmp_path / "ds", fps=0)
+    (tmp_path / "x.mcap").write_bytes(b"")
+    assert (
+        main(["convert", str(tmp_path / "x.mcap"), "--out", str(tmp_path / "ds"), "--max-gap-ms", "0"]) == 2
+    )
+    assert "error: --max-gap-ms: expected a positive number, got 0.0" in capsys.readouterr().err
+    assert as_flag("max_gap_ms: expected x", {"--max-gap-ms"}) == "--max-gap-ms: expected x"
+    assert as_flag("inputs: expected x", {"--out"}) == "inputs: expected x"  # a positional stays
+    assert as_flag("/a/file.mcap: bad", {"--out"}) == "/a/file.mcap: bad"

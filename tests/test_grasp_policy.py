@@ -95,7 +95,7 @@ def test_config_rejects_bad_fields():
         make_config(n_action=16)
     with pytest.raises(GraspConfigError, match=r"horizon: expected a multiple of 2"):
         make_config(horizon=15)
-    with pytest.raises(GraspConfigError, match=r"--config: expected one of"):
+    with pytest.raises(GraspConfigError, match=r"config: expected one of"):
         make_config("huge")
 
 
@@ -199,7 +199,7 @@ def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
     resumed = train(make_config("tiny", steps=130, **kw), root, tmp_path / "run", resume=True, progress=False)
     assert resumed.steps == 130
     assert json.loads((tmp_path / "run" / "config.json").read_text())["extra"]["trained_steps"] == 130
-    with pytest.raises(TrainingError, match=r"--resume: .* expected the same config"):
+    with pytest.raises(TrainingError, match=r"resume: .* expected the same config"):
         train(make_config("tiny", steps=140, lr=1e-3), root, tmp_path / "run", resume=True, progress=False)
 
     # fine-tuning starts from the checkpoint: its first losses are those of a trained model
@@ -209,7 +209,7 @@ def test_two_episode_overfit_loss_falls_tenfold_and_resume(tmp_path):
     assert cfg.cloud_feature_dim == make_config("tiny").cloud_feature_dim and cfg.steps == 20
     tuned = train(cfg, root, tmp_path / "tuned", progress=False, init=tmp_path / "run")
     assert tuned.first_loss < summary.first_loss / 5, (tuned.line(), summary.line())
-    with pytest.raises(TrainingError, match=r"--init: .*expected a grasp-policy checkpoint"):
+    with pytest.raises(TrainingError, match=r"init: .*expected a grasp-policy checkpoint"):
         finetune_config(tmp_path / "missing")
 
 
@@ -254,13 +254,13 @@ def test_controller_modes_replan_as_documented(tmp_path):
     assert chunk_steps == [4, 8]
     assert Deployment(replan_every=4, ddim_steps=5).label() == "ensemble, replan every 4, 5 DDIM steps"
     with pytest.raises(
-        HandroidError, match=r"--replan-every: expected at most the policy's n_action = 8, got 9"
+        HandroidError, match=r"replan_every: expected at most the policy's n_action = 8, got 9"
     ):
         load_controller(ckpt, Deployment(replan_every=9))
-    with pytest.raises(HandroidError, match=r"--mode: expected one of \['ensemble', 'receding'\]"):
+    with pytest.raises(HandroidError, match=r"mode: expected one of \['ensemble', 'receding'\]"):
         Deployment("average")
     assert load_controller(ckpt, Deployment(ddim_steps=3)).model.cfg.num_inference_steps == 3
-    with pytest.raises(HandroidError, match=r"--ddim-steps: expected an integer >= 1, got 0"):
+    with pytest.raises(HandroidError, match=r"ddim_steps: expected an integer >= 1, got 0"):
         Deployment(ddim_steps=0)
     with pytest.raises(
         ObservationError, match=r"observation 'point_cloud': expected shape \(512, 3\), got \(10, 3\)"

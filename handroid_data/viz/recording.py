@@ -142,11 +142,11 @@ def check_viewer() -> str:
     if sys.platform.startswith("linux") and not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ):
-        raise VizError("--spawn: no display (DISPLAY / WAYLAND_DISPLAY unset); use --save OUT.rrd or --serve")
+        raise VizError("spawn: no display (DISPLAY / WAYLAND_DISPLAY unset); use --save OUT.rrd or --serve")
     exe = viewer_executable()
     if exe is None:
         raise VizError(
-            "--spawn: expected the Rerun viewer `rerun` on PATH or next to this Python, found neither"
+            "spawn: expected the Rerun viewer `rerun` on PATH or next to this Python, found neither"
         )
     return exe
 
@@ -156,7 +156,7 @@ def _spawn_viewer(rec: rr.RecordingStream, exe: str) -> None:
     try:
         rr.spawn(connect=False, executable_path=exe, recording=rec)
     except RuntimeError as e:
-        raise VizError(f"--spawn: the Rerun viewer {exe} did not start ({e})") from None
+        raise VizError(f"spawn: the Rerun viewer {exe} did not start ({e})") from None
     rec.set_sinks(rr.GrpcSink())
 
 
@@ -210,7 +210,7 @@ def visualize(
             rec.flush(timeout_sec=SPAWN_TIMEOUT_S)
         except Exception as e:  # the bindings raise a plain error on timeout
             raise VizError(
-                f"--spawn: the viewer did not take the data within {SPAWN_TIMEOUT_S:g} s ({e})"
+                f"spawn: the viewer did not take the data within {SPAWN_TIMEOUT_S:g} s ({e})"
             ) from None
         rec.disconnect()
     if serve_port is not None:

@@ -249,5 +249,5 @@ PRESETS: dict[str, dict[str, Any]] = {
 def make_config(name: str = "default", **overrides: Any) -> GraspPolicyConfig:
     """The preset ``name`` (``default``, ``light``, ``tiny``) with ``overrides`` applied."""
     if name not in PRESETS:
-        raise GraspConfigError(f"--config: expected one of {sorted(PRESETS)}, got {name!r}")
+        raise GraspConfigError(f"config: expected one of {sorted(PRESETS)}, got {name!r}")
     return GraspPolicyConfig(**{**PRESETS[name], **overrides})

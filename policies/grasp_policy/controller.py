@@ -46,7 +46,7 @@ class GraspController:
         cfg = model.cfg
         if deployment.replan_every > cfg.n_action:
             raise HandroidError(
-                f"--replan-every: expected at most the policy's n_action = {cfg.n_action}, "
+                f"replan_every: expected at most the policy's n_action = {cfg.n_action}, "
                 f"got {deployment.replan_every}"
             )
         self.model, self.deployment, self.seed = model.eval(), deployment, seed

@@ -35,11 +35,11 @@ class Deployment:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise HandroidError(f"--mode: expected one of {list(MODES)}, got {self.mode!r}")
+            raise HandroidError(f"mode: expected one of {list(MODES)}, got {self.mode!r}")
         if self.ddim_steps is not None and self.ddim_steps < 1:
-            raise HandroidError(f"--ddim-steps: expected an integer >= 1, got {self.ddim_steps}")
+            raise HandroidError(f"ddim_steps: expected an integer >= 1, got {self.ddim_steps}")
         if self.replan_every < 1:
-            raise HandroidError(f"--replan-every: expected an integer >= 1, got {self.replan_every}")
+            raise HandroidError(f"replan_every: expected an integer >= 1, got {self.replan_every}")
 
     def label(self) -> str:
         """``"ensemble"``, ``"ensemble, replan every 4"``, ``"receding, 5 DDIM steps"`` ..."""

@@ -190,9 +190,7 @@ def finetune_config(init: Path, **overrides: Any) -> GraspPolicyConfig:
         json.loads((Path(init) / CONFIG_FILE).read_text()) if (Path(init) / CONFIG_FILE).is_file() else None
     )
     if saved is None:
-        raise TrainingError(
-            f"--init: {init}: expected a grasp-policy checkpoint with {CONFIG_FILE}, not found"
-        )
+        raise TrainingError(f"init: {init}: expected a grasp-policy checkpoint with {CONFIG_FILE}, not found")
     saved.pop("extra", None)
     return GraspPolicyConfig.from_dict({**saved, **overrides})
 
@@ -311,10 +309,10 @@ class GraspTrainer:
         """
         path = self.state_path if path is None else Path(path)
         if not path.is_file():
-            raise TrainingError(f"--resume: expected {path}, not found")
+            raise TrainingError(f"resume: expected {path}, not found")
         state = torch.load(path, weights_only=False)
         if state["config"] != {**self.cfg.to_dict(), "steps": state["config"]["steps"]}:
-            raise TrainingError(f"--resume: {path}: expected the same config as this run, found another")
+            raise TrainingError(f"resume: {path}: expected the same config as this run, found another")
         self.model.load_state_dict(state["model"])
         self.ema.load_state_dict(state["ema"])
         if self.task_head is not None:
