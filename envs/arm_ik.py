@@ -23,6 +23,7 @@ import numpy as np
 from envs.franka import FLANGE_SITE, arm_model
 from handroid_data.arm_spec import ARM_HOME, ARM_JOINT_NAMES, ARM_JOINTS
 from handroid_data.errors import HandroidError, check_vector
+from handroid_data.joint_addresses import joint_addresses
 
 
 @dataclass(frozen=True)
@@ -92,13 +93,9 @@ class ArmIK:
             raise ArmIKError(f"model: expected a site '{FLANGE_SITE}' (build it with envs.franka.add_franka)")
         if dt <= 0.0:
             raise ArmIKError(f"dt: expected > 0 s, got {dt}")
-        joint_ids = []
-        for name in ARM_JOINT_NAMES:
-            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if jid < 0:
-                raise ArmIKError(f"model: no joint '{name}'; expected the FR3 joints {ARM_JOINT_NAMES}")
-            joint_ids.append(jid)
-        self._qadr = self.model.jnt_qposadr[joint_ids].copy()
+        arm = joint_addresses(self.model, ARM_JOINT_NAMES, error=ArmIKError)
+        joint_ids = arm.ids
+        self._qadr = arm.qpos.copy()
         self._lower = self.model.jnt_range[joint_ids, 0].copy()
         self._upper = self.model.jnt_range[joint_ids, 1].copy()
         self._base_body = int(self.model.body_parentid[self.model.jnt_bodyid[joint_ids[0]]])
@@ -117,7 +114,7 @@ class ArmIK:
             orientation_cost=orientation_cost,
             lm_damping=lm_damping,
         )
-        arm_dofs = self.model.jnt_dofadr[joint_ids]
+        arm_dofs = arm.dof
         posture_costs = np.zeros(self.model.nv)
         posture_costs[arm_dofs] = posture_cost
         self.posture_task = mink.PostureTask(self.model, cost=posture_costs)

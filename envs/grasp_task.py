@@ -18,6 +18,7 @@ import numpy as np
 
 from envs.objects import OBJECTS, GraspObject, get_object
 from envs.scenes import build_scene
+from handroid_data.joint_addresses import joint_addresses
 
 LIFT_HEIGHT = 0.10  # m above the resting height
 HOLD_SECONDS = 2.0  # s held at that height
@@ -66,9 +67,10 @@ def task_model(key: str) -> mujoco.MjModel:
 
 def place_object(model: mujoco.MjModel, data: mujoco.MjData, where: ObjectPlacement) -> None:
     """Put the object at rest at ``where`` (on the table, zero velocity)."""
-    adr = model.jnt_qposadr[model.joint("object_root").id]
+    root = joint_addresses(model, ["object_root"])
+    adr = int(root.qpos[0])
     data.qpos[adr : adr + 7] = [where.x, where.y, 0.0005, *where.quat]
-    data.qvel[model.jnt_dofadr[model.joint("object_root").id] :][:6] = 0.0
+    data.qvel[int(root.dof[0]) :][:6] = 0.0
     mujoco.mj_forward(model, data)
 
 

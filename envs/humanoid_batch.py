@@ -26,6 +26,7 @@ from mujoco.batch import Batch
 
 from envs.handroid_body import TORSO
 from envs.scenes import scene_path
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.reference_motion import robot_root_joint
 from handroid_data.spec import SPEC, SpecError
 
@@ -107,8 +108,8 @@ class HumanoidBatch:
             )
         self.control_dt = control_dt
         self.batch = Batch(m, nsim=num_envs, nthread=nthread)
-        self.qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
-        self.vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in SPEC.joint_names])
+        joints = joint_addresses(m, SPEC.joint_names)
+        self.qadr, self.vadr = joints.qpos, joints.dof
         if [m.actuator(n).id for n in SPEC.joint_names] != list(range(m.nu)):
             raise SpecError("HumanoidBatch: expected the scene's actuators to be the 27 servos in spec order")
         free = robot_root_joint(m)
@@ -266,7 +267,8 @@ def scaled_physics(
 
     Args:
         nominal: :func:`nominal_physics` of the model.
-        floor: Geom id of the floor, whose sliding friction becomes ``friction`` (n,).
+        floor: Geom id of the floor, whose sliding friction becomes ``friction``.
+        friction: (n,) sliding friction coefficient of the floor in each draw (unitless).
         mass_scale: (n, nbody) factors on every body's mass and inertia.
         gain_scale: (n, 27) factors on each servo's kp and kd.
         torque_scale: (n, 27) factors on each servo's peak torque and stall torque.

@@ -33,6 +33,7 @@ from envs.handroid_body import (
 )
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
+from handroid_data.joint_addresses import qpos_address
 from handroid_data.spec import SPEC
 
 SCENES: tuple[str, ...] = ("humanoid", "hand_on_arm", "hand_fixed")
@@ -104,13 +105,13 @@ def _home_qpos(compiled: mujoco.MjModel, embodiment: str, arm_q=None) -> tuple[n
     qpos = compiled.qpos0.copy()
     ctrl = np.zeros(compiled.nu)
     for k, (name, value) in enumerate(zip(SPEC.joint_names, SPEC.default_pose(embodiment), strict=True)):
-        qpos[compiled.jnt_qposadr[compiled.joint(name).id]] = value
+        qpos[qpos_address(compiled, name)] = value
         ctrl[k] = value
     if arm_q is not None:
         from handroid_data.arm_spec import ARM_JOINT_NAMES
 
         for k, (name, value) in enumerate(zip(ARM_JOINT_NAMES, arm_q, strict=True)):
-            qpos[compiled.jnt_qposadr[compiled.joint(name).id]] = value
+            qpos[qpos_address(compiled, name)] = value
             ctrl[len(SPEC.joints) + k] = value
     return qpos, ctrl
 
@@ -229,7 +230,7 @@ def _build_hand_on_arm(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     add_handroid_sensors(model)
     compiled = model.compile()
     qpos, ctrl = _home_qpos(compiled, "hand", arm_q=ARM_HOME)
-    adr = compiled.jnt_qposadr[compiled.joint("handroid_root").id]
+    adr = qpos_address(compiled, "handroid_root")
     qpos[adr : adr + 7] = _mounted_torso_pose(compiled, qpos)
     model.add_key(name="home", qpos=qpos.tolist(), ctrl=ctrl.tolist())
     return model

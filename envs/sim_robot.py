@@ -9,6 +9,7 @@ from envs.handroid_body import IMU_SITES
 from envs.robot import ImuReading, Robot, RobotState, check_targets
 from envs.scenes import FLANGE_WELD, SCENE_EMBODIMENT, load_model
 from handroid_data.arm_spec import ARM_JOINT_NAMES
+from handroid_data.joint_addresses import has_joints, joint_addresses
 from handroid_data.spec import SPEC, SpecError
 
 
@@ -34,13 +35,13 @@ class SimRobot(Robot):
         m = self.model
         self.control_dt = 1.0 / control_hz
         self.n_substeps = max(1, int(round(self.control_dt / m.opt.timestep)))  # typical, per tick
-        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
-        self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in SPEC.joint_names])
+        hand = joint_addresses(m, SPEC.joint_names)
+        self._qadr, self._vadr = hand.qpos, hand.dof
         self._act = np.array([m.actuator(n).id for n in SPEC.joint_names])
-        self.has_arm = all(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) >= 0 for n in ARM_JOINT_NAMES)
+        self.has_arm = has_joints(m, ARM_JOINT_NAMES)
         if self.has_arm:
-            self._arm_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
-            self._arm_vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+            arm = joint_addresses(m, ARM_JOINT_NAMES)
+            self._arm_qadr, self._arm_vadr = arm.qpos, arm.dof
             self._arm_act = np.array([m.actuator(n).id for n in ARM_JOINT_NAMES])
         self._imu = {
             name: (

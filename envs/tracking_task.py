@@ -22,6 +22,7 @@ import numpy as np
 from envs.humanoid_batch import OBSERVED
 from envs.randomization import Randomization
 from handroid_data.errors import HandroidError
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.rotations import (
     matrix_6d,
@@ -194,8 +195,8 @@ class TrackingReference:
         free = robot_root_joint(model)
         root_name = model.body(model.jnt_bodyid[free]).name
         vadr = model.jnt_dofadr[free]
-        qadr_j = np.array([model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names])
-        vadr_j = np.array([model.jnt_dofadr[model.joint(n).id] for n in SPEC.joint_names])
+        joints = joint_addresses(model, SPEC.joint_names)
+        qadr_j, vadr_j = joints.qpos, joints.dof
         qpos = np.stack([start_qpos(model, self.motion, k) for k in range(self.num_frames)])
         qvel = np.zeros((self.num_frames, model.nv))
         qvel[:, vadr_j] = self.joint_vel

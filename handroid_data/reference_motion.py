@@ -37,6 +37,7 @@ import numpy as np
 
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.rotations import quat_conj, quat_mul, rotation_vector
 from handroid_data.spec import SPEC
 
@@ -337,7 +338,7 @@ def reference_from_qpos(
         if bid < 0:
             raise ReferenceMotionError(f"reference_from_qpos: field 'body_names': model has no body {name!r}")
         body_ids.append(bid)
-    qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names])
+    qadr = joint_addresses(model, SPEC.joint_names).qpos
     data = mujoco.MjData(model)
     frames = qpos.shape[0]
     pos = np.empty((frames, len(names), 3))
@@ -375,7 +376,7 @@ def start_qpos(model, reference: ReferenceMotion, frame: int = 0) -> np.ndarray:
 
     data = mujoco.MjData(model)
     qpos = model.qpos0.copy()
-    qadr = [model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names]
+    qadr = joint_addresses(model, SPEC.joint_names).qpos
     qpos[qadr] = reference.joint_pos[frame]
     adr = model.jnt_qposadr[robot_root_joint(model)]
     qpos[adr : adr + 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]

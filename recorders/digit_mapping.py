@@ -35,6 +35,7 @@ import numpy as np
 
 from envs.handroid_body import TIP_SITES
 from handroid_data.hand_keypoints import FINGER_CHAINS, FINGERTIPS
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.spec import SPEC, SpecError
 
 DIGITS = ("I", "II", "III", "IV", "V")  # modules of the thumb, index, middle, ring, little
@@ -73,7 +74,7 @@ class DigitMapping:
         active = SPEC.embodiment("hand").active
         q = np.array(SPEC.default_pose("hand"))
         q[[SPEC.index(n) for n in active]] = 0.0  # every digit straight, no abduction
-        data.qpos[[model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names]] = q
+        data.qpos[joint_addresses(model, SPEC.joint_names).qpos] = q
         mujoco.mj_kinematics(model, data)
         abd = [next(n for n in active if n.endswith("_abd") and SPEC.joint(n).module == d) for d in DIGITS]
         self.robot_bases = np.array([data.xanchor[model.joint(n).id] for n in abd])  # (5, 3)

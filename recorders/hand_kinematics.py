@@ -17,6 +17,7 @@ import numpy as np
 
 from envs.handroid_body import TIP_SITES, TORSO_HALF
 from envs.scenes import hand_kinematics_model
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.spec import SPEC
 from recorders.digit_mapping import DIGITS
 
@@ -51,14 +52,14 @@ class CoupledHand:
         self.coupling = b[:, np.flatnonzero(np.abs(b).sum(axis=0) > 0)]  # q_active = coupling @ z
         self.n = self.coupling.shape[1]
         self.lower, self.upper = self._bounds(*self._hand_range(max_hyperextension, max_abduction))
-        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in SPEC.joint_names])
+        self._qadr = joint_addresses(m, SPEC.joint_names).qpos
         self._qpos0 = np.zeros(m.nq)
         self._qpos0[self._qadr] = self.default
         self._qpos0[self._qadr[self.active]] = 0.0
         self._qpos_of_z = np.zeros((m.nq, self.n))  # qpos = qpos0 + this @ z
         self._qpos_of_z[self._qadr[self.active]] = self.coupling
         self._dof_of_z = np.zeros((m.nv, self.n))  # joint velocities = this @ dz/dt
-        self._dof_of_z[[m.jnt_dofadr[m.joint(n).id] for n in self.active_names]] = self.coupling
+        self._dof_of_z[joint_addresses(m, self.active_names).dof] = self.coupling
         self._tips = [m.site(TIP_SITES[d]).id for d in DIGITS]
         self._points = np.vstack([ROBOT_WRIST, np.zeros((5, 3))])
         self._qpos_buffer = np.zeros(m.nq)

@@ -29,6 +29,7 @@ import numpy as np
 from envs.backends import BACKENDS as ENV_BACKENDS
 from envs.robot import Robot, RobotState
 from handroid_data.errors import HandroidError
+from handroid_data.joint_addresses import joint_addresses, qpos_address
 from recorders.keyframes import KeyframeMotion, dense_trajectory
 
 MAX_TILT_DEG = 45.0
@@ -326,8 +327,8 @@ def floor_qpos(model, joint_q: np.ndarray, clearance: float = 0.0005) -> np.ndar
 
     data = mujoco.MjData(model)
     home = model.key("home").qpos.copy()
-    qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names])
-    root = model.jnt_qposadr[model.joint("handroid_root").id]
+    qadr = joint_addresses(model, SPEC.joint_names).qpos
+    root = qpos_address(model, "handroid_root")
     robot_geoms = np.flatnonzero(model.geom_bodyid != 0)
     centre, half = model.geom_aabb[robot_geoms, :3], model.geom_aabb[robot_geoms, 3:]
     out = np.repeat(home[None], len(joint_q), axis=0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.spec import SPEC
 
 _PLANE, _BOX, _CAPSULE, _CYLINDER, _SPHERE = (
@@ -48,7 +49,7 @@ class RobotView:
         self.model = model
         self.data = mujoco.MjData(model)
         self.root = root
-        self._qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in SPEC.joint_names])
+        self._qadr = joint_addresses(model, SPEC.joint_names).qpos
         self._home = model.key("home").qpos.copy() if model.nkey else model.qpos0.copy()
         self._frames: dict[int, object] = {}
         for g in range(model.ngeom):

@@ -26,6 +26,7 @@ import numpy as np
 
 import assets
 from handroid_data.arm_spec import ARM_JOINT_NAMES
+from handroid_data.joint_addresses import has_joints, joint_addresses, qpos_address
 from handroid_data.rotations import quat_mul
 from handroid_data.spec import JOINT_NAMES
 from handroid_data.viz.episode import VizError
@@ -82,13 +83,10 @@ class RobotKinematics:
         self.model = model if model is not None else load_scene_model(scene)
         m = self.model
         self._home = m.key("home").qpos.copy() if m.nkey else m.qpos0.copy()
-        self._hand_adr = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
-        self.has_arm = all(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) >= 0 for n in ARM_JOINT_NAMES)
-        self._arm_adr = (
-            np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES]) if self.has_arm else None
-        )
-        root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)
-        self._root_adr = int(m.jnt_qposadr[root]) if root >= 0 else None
+        self._hand_adr = joint_addresses(m, JOINT_NAMES).qpos
+        self.has_arm = has_joints(m, ARM_JOINT_NAMES)
+        self._arm_adr = joint_addresses(m, ARM_JOINT_NAMES).qpos if self.has_arm else None
+        self._root_adr = qpos_address(m, ROOT_JOINT) if has_joints(m, [ROOT_JOINT]) else None
         self.body_names = tuple(m.body(b).name for b in range(m.nbody))
 
     def qpos(self, joints: np.ndarray, arm: np.ndarray | None = None) -> np.ndarray:

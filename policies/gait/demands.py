@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.reference_motion import ReferenceMotion, start_qpos
 from handroid_data.spec import SPEC
 from policies.gait.planner import SOLE_SITES
@@ -88,7 +89,7 @@ def servo_demands(model: mujoco.MjModel, reference: ReferenceMotion) -> ServoDem
         mujoco.mj_differentiatePos(model, qvel[k], dt, qpos[k], qpos[k + 1])
     qvel[-1] = qvel[-2]
     qacc = np.gradient(qvel, dt, axis=0)
-    vadr = np.array([model.jnt_dofadr[model.joint(n).id] for n in SPEC.joint_names])
+    vadr = joint_addresses(model, SPEC.joint_names).dof
     sites = [model.site(s).id for s in SOLE_SITES.values()]
     data.qpos[:] = qpos[0]
     mujoco.mj_kinematics(model, data)

@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from envs.handroid_body import TORSO
+from handroid_data.joint_addresses import joint_addresses
 from handroid_data.reference_motion import ReferenceMotion, reference_from_qpos, robot_root_body
 from handroid_data.spec import SPEC
 from policies.gait.footsteps import GaitError, Side
@@ -123,8 +124,8 @@ class GaitIK:
             TORSO, "body", position_cost=0.0, orientation_cost=w.torso_orientation
         )
         cost = np.zeros(model.nv)
-        for j in SPEC.joints:
-            dof = model.jnt_dofadr[model.joint(j.name).id]
+        joints = joint_addresses(model, SPEC.joint_names)
+        for j, dof in zip(SPEC.joints, joints.dof, strict=True):
             if j.name in YAW_JOINTS:
                 cost[dof] = w.posture_yaw
             else:
@@ -134,11 +135,11 @@ class GaitIK:
         self.limits = [mink.ConfigurationLimit(model)]
         held = SPEC.embodiment("humanoid").held
         self.constraints = [
-            mink.DofFreezingTask(model, dof_indices=[int(model.jnt_dofadr[model.joint(n).id]) for n in held])
+            mink.DofFreezingTask(model, dof_indices=[int(d) for d in joint_addresses(model, held).dof])
         ]
         self._sites = {side: model.site(site).id for side, site in SOLE_SITES.items()}
-        ids = [model.joint(n).id for n in SPEC.joint_names]
-        self._qadr = model.jnt_qposadr[ids]
+        ids = joints.ids
+        self._qadr = joints.qpos
         self._lower, self._upper = model.jnt_range[ids, 0], model.jnt_range[ids, 1]
 
     def _set_targets(self, plan: GaitPlan, k: int) -> None:
