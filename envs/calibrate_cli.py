@@ -28,6 +28,11 @@ MIN_TURN = 40  # pulses (3.5 deg): a smaller turn is asked again
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid calibrate`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     parser.add_argument("--port", required=True, help="serial device of the bus (or the emulator's pty)")
     parser.add_argument("--baud", type=int, default=1_000_000, help="bus baud rate (1000000)")
     parser.add_argument("--pose", choices=("humanoid", "hand"), default="humanoid", help="pose at step 1")

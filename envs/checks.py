@@ -23,6 +23,16 @@ HEIGHT_TOL = 0.05
 
 @dataclass(frozen=True)
 class CheckResult:
+    """One physical check of the model: a measured value against its bound.
+
+    Args:
+        name: what is checked, e.g. ``"humanoid: total mass"``.
+        value: the measured value, in ``unit``.
+        bound: the bound as text, e.g. ``"in [1.99, 2.11]"``.
+        unit: the unit of ``value`` (kg, m, N*m, rad, ...).
+        passed: whether ``value`` is within the bound.
+    """
+
     name: str
     value: float
     bound: str  # human-readable bound, e.g. "in [1.99, 2.11]"
@@ -90,6 +100,7 @@ def geometry_extent(model: mujoco.MjModel, data: mujoco.MjData, root: str = TORS
 
 
 def check_mass_and_height() -> list[CheckResult]:
+    """The humanoid's total mass (kg) and standing height (m) against the spec's."""
     robot = SimRobot("humanoid")
     m, d = robot.model, robot.data
     mass = float(m.body_subtreemass[m.body(TORSO).id])
@@ -270,4 +281,5 @@ CHECKS: dict[str, Callable[[], list[CheckResult]]] = {
 
 
 def run_checks() -> list[CheckResult]:
+    """Every check of :data:`CHECKS`, in order (the rows of ``handroid model check``)."""
     return [r for check in CHECKS.values() for r in check()]

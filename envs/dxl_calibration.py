@@ -43,6 +43,14 @@ class CalibrationError(HandroidError):
 
 @dataclass(frozen=True)
 class JointCalibration:
+    """Where one servo's zero is and which way it turns.
+
+    Args:
+        servo_id: the servo's bus ID.
+        zero: the servo position (pulses) at joint position 0.
+        sign: +1 if a positive joint angle is a positive pulse count, -1 if the servo is reversed.
+    """
+
     servo_id: int
     zero: int  # pulses at joint position 0
     sign: int  # +1 or -1

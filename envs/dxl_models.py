@@ -130,6 +130,14 @@ MODEL_BY_NUMBER: dict[int, ServoModel] = {m.model_number: m for m in SERVO_MODEL
 
 
 def servo_model(name: str) -> ServoModel:
+    """The :class:`ServoModel` of a servo model name (the spec's actuator names).
+
+    Args:
+        name: a key of :data:`SERVO_MODELS`, e.g. ``"XC330-T288-T"``.
+
+    Raises:
+        ServoModelError: ``name`` is not a known model.
+    """
     try:
         return SERVO_MODELS[name]
     except KeyError:

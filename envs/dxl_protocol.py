@@ -36,6 +36,8 @@ class PacketError(HandroidError):
 
 
 class Instruction(IntEnum):
+    """Dynamixel Protocol 2.0 instruction codes (the INST byte of an instruction packet)."""
+
     PING = 0x01
     READ = 0x02
     WRITE = 0x03
@@ -211,22 +213,56 @@ class PacketReader:
 
 
 def u16(value: int) -> bytes:
+    """``value`` as two little-endian bytes (Protocol 2.0's byte order).
+
+    Args:
+        value: an integer; only its low 16 bits are kept.
+    """
     return (value & 0xFFFF).to_bytes(2, "little")
 
 
 def read_params(address: int, length: int) -> bytes:
+    """Parameters of a READ: the control-table address and the length.
+
+    Args:
+        address: the first control-table address to read.
+        length: the number of bytes to read.
+    """
     return u16(address) + u16(length)
 
 
 def write_params(address: int, data: bytes) -> bytes:
+    """Parameters of a WRITE: the control-table address, then the data.
+
+    Args:
+        address: the first control-table address to write.
+        data: the bytes to write there.
+    """
     return u16(address) + bytes(data)
 
 
 def sync_read_params(address: int, length: int, ids: list[int] | tuple[int, ...]) -> bytes:
+    """Parameters of a SYNC READ: address, length, then the servo IDs to read.
+
+    Args:
+        address: the control-table address read on every servo.
+        length: the number of bytes read on every servo.
+        ids: the bus IDs of the servos, in the order they answer.
+    """
     return u16(address) + u16(length) + bytes(ids)
 
 
 def sync_write_params(address: int, length: int, data: dict[int, bytes]) -> bytes:
+    """Parameters of a SYNC WRITE: address, length, then each ID with its data.
+
+    Args:
+        address: the control-table address written on every servo.
+        length: the number of bytes written on every servo.
+        data: bus ID -> its ``length`` bytes.
+
+    Raises:
+        PacketError: one servo's data is not ``length`` bytes.
+    """
     out = bytearray(u16(address) + u16(length))
     for servo_id, value in data.items():
         if len(value) != length:

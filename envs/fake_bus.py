@@ -63,6 +63,15 @@ class FakeBusError(HandroidError):
 
 @dataclass
 class Faults:
+    """Faults the emulated bus injects (the emulator's ``silent``, ``crc``, ``latency`` commands).
+
+    Args:
+        silent: bus IDs of the servos that have dropped off the bus (they neither answer nor hear
+            instructions, as with a broken cable: they hold their last goal).
+        crc_rate: the fraction (0..1) of status packets sent with a corrupted CRC.
+        latency_s: extra delay of every status packet, s.
+    """
+
     silent: set[int] = field(default_factory=set)
     crc_rate: float = 0.0
     latency_s: float = 0.0
@@ -70,6 +79,16 @@ class Faults:
 
 @dataclass
 class BusCounters:
+    """What the emulated bus has seen since it started (packet counts).
+
+    Args:
+        instructions: instruction packets received.
+        statuses: status packets sent.
+        corrupted: status packets sent with a corrupted CRC (:attr:`Faults.crc_rate`).
+        dropped_for_baud: packets lost because the host's baud rate did not match the servos'.
+        collisions: answers lost because the host sent before they were through.
+    """
+
     instructions: int = 0
     statuses: int = 0
     corrupted: int = 0

@@ -23,6 +23,11 @@ def _fault(text: str) -> tuple[float, str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid fake-bus`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     parser.add_argument("--scene", choices=SCENES, default="humanoid", help="MuJoCo scene the servos move")
     parser.add_argument("--baud", type=int, default=1_000_000, help="the servos' baud rate (1000000)")
     parser.add_argument(

@@ -49,6 +49,15 @@ class GraspObservation(TypedDict):
 
 
 class GraspEnv(gym.Env):
+    """``Handroid/Grasp-v0``: the gymnasium env of the module docstring.
+
+    Args:
+        objects: keys of the objects to draw from at each reset (default: all ten).
+        control_hz: the control rate, Hz.
+        max_seconds: episodes are truncated after this long, s.
+        stage: ``"eval"`` (the held-out object poses) or ``"collect"`` (the demonstration poses).
+    """
+
     metadata = {"render_modes": []}
 
     def __init__(

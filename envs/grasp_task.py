@@ -30,6 +30,16 @@ STAGES = {"collect": 0, "eval": 1}
 
 @dataclass(frozen=True)
 class ObjectPlacement:
+    """Where an object rests on the table at the start of a trial (arm base frame).
+
+    Args:
+        key: the object's key (:data:`envs.objects.OBJECTS`).
+        x: position along the base x axis, m.
+        y: position along the base y axis, m.
+        yaw: rotation about the vertical axis, rad.
+        cloud_seed: seed of the object's point-cloud sampling.
+    """
+
     key: str
     x: float  # m
     y: float  # m

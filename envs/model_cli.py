@@ -10,6 +10,11 @@ from handroid_data.spec import SPEC
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid model`` (info / check / export) options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="model_command", metavar="ACTION", required=True)
     info = sub.add_parser("info", help="print the joint table of an embodiment")
     info.add_argument("--embodiment", choices=sorted(SPEC.embodiments), default="humanoid")

@@ -67,6 +67,18 @@ class Part:
 
 @dataclass(frozen=True)
 class GraspObject:
+    """One of the ten grasp objects of the paper's Table 1, built from primitive parts.
+
+    Args:
+        key: lower case, ``_`` for spaces: the key of results tables.
+        name: the name as in the paper's Table 1.
+        parts: the primitive shapes it is made of (object frame, m).
+        mass: total mass, kg.
+        friction: sliding friction coefficient against the fingers.
+        material: the material's name (for the tables).
+        paper_success: the paper's real-robot successes out of 10 (Table 1).
+    """
+
     key: str  # lower case, "_" for spaces: the key of results tables
     name: str  # as in the paper's Table 1
     parts: tuple[Part, ...]
@@ -178,6 +190,14 @@ OBJECTS: dict[str, GraspObject] = {
 
 
 def get_object(key: str) -> GraspObject:
+    """The :class:`GraspObject` of ``key``.
+
+    Args:
+        key: a key of :data:`OBJECTS`.
+
+    Raises:
+        ObjectError: ``key`` is not one of the ten objects.
+    """
     try:
         return OBJECTS[key]
     except KeyError:

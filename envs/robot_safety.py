@@ -83,6 +83,11 @@ class SafetyEvent:
 
 
 def servo_fields(index: int) -> dict[str, Any]:
+    """The servo ID and joint name of joint ``index``, the fields a safety event logs.
+
+    Args:
+        index: the joint's index in spec order (0..26).
+    """
     joint = SPEC.joints[index]
     return {"servo_id": joint.servo_id, "joint": joint.name}
 

@@ -19,6 +19,11 @@ from handroid_data.spec import SPEC
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid sim`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     parser.add_argument("--scene", choices=SCENES, default="humanoid")
     parser.add_argument("--seconds", type=float, default=5.0, help="simulated duration (s)")
     parser.add_argument("--rate", type=float, default=50.0, help="control rate (Hz)")
@@ -44,6 +49,19 @@ def scripted_targets(scene: str, t: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RolloutSummary:
+    """What a ``handroid sim`` rollout did, printed at its end.
+
+    Args:
+        scene: the scene simulated.
+        simulated_s: simulated duration, s.
+        wall_s: wall-clock duration, s.
+        rate_hz: the control rate, Hz.
+        tracking_rms: RMS of target minus joint position, rad (m for the slides), all joints and ticks.
+        torso_height: the torso's height above the floor at the first and the last tick, m.
+        max_tilt_deg: the largest angle of the torso z axis from world up, deg.
+        arm_ik_median_ms: median arm IK time per tick, ms (``None`` without an arm).
+    """
+
     scene: str
     simulated_s: float
     wall_s: float

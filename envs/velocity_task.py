@@ -208,15 +208,18 @@ def reward_terms(
     """Each weighted reward term (N,) before the control-period scaling (module docstring).
 
     Args:
+        cfg: the reward weights and scales.
         command: (N, 3) vx, vy (m/s, heading frame), yaw rate (rad/s).
         velocity: (N, 3) CoM velocity in the heading frame, m/s.
         yaw_rate: (N,) torso yaw rate, rad/s.
         gravity: (N, 3) projected gravity in the torso frame.
         ang_vel: (N, 3) torso angular velocity in the torso frame, rad/s.
         joint_pos: (N, 27) joint positions.
-        action, previous_action: (N, 9) in action units.
-        feet: the feet after the step; ``touchdown`` (N, 2) bool where a foot landed in it,
-            after ``landed_air_time`` (N, 2) s in the air.
+        action: (N, 9) this step's action, in action units.
+        previous_action: (N, 9) the previous step's action, in action units.
+        feet: the feet after the step.
+        touchdown: (N, 2) bool, where a foot landed in this step.
+        landed_air_time: (N, 2) s that each foot that landed had spent in the air.
         weight: the robot's weight, N.
         self_contact: (N,) 1 where robot geoms touch.
     """

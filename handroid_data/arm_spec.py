@@ -14,6 +14,19 @@ from math import pi
 
 @dataclass(frozen=True)
 class ArmJoint:
+    """One FR3 joint: its DH parameters (Craig's modified convention) and limits.
+
+    Args:
+        name: the joint's name in the MuJoCo model.
+        a: DH link length along the previous frame's x, m.
+        d: DH link offset along this joint's z, m.
+        alpha: DH twist about the previous frame's x, rad.
+        lower: lower position limit, rad.
+        upper: upper position limit, rad.
+        velocity_limit: largest speed, rad/s.
+        torque_limit: largest torque, N*m.
+    """
+
     name: str
     a: float  # m, DH link length (along the previous frame's x)
     d: float  # m, DH link offset (along this joint's z)

@@ -34,6 +34,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    """The ``handroid`` parser, with the options of the subcommand named in ``argv`` only.
+
+    Only that subcommand's module is imported (the others stay names in :data:`COMMANDS`), so
+    ``handroid <verb> --help`` does not load torch or MuJoCo for the other verbs.
+
+    Args:
+        argv: the command line after the program name.
+    """
     parser = argparse.ArgumentParser(prog="handroid", description="Handroid toolkit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module, help_text) in COMMANDS.items():
@@ -64,6 +72,14 @@ def as_flag(message: str, options: set[str]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``handroid`` on ``argv``; the exit status.
+
+    A :class:`HandroidError` is reported in one line naming the option the user typed, with
+    status 2, instead of a traceback.
+
+    Args:
+        argv: the command line after the program name (default: ``sys.argv[1:]``).
+    """
     from handroid_data.errors import HandroidError
 
     argv = list(sys.argv[1:] if argv is None else argv)

@@ -21,6 +21,11 @@ EXIT_SOME_SKIPPED = 3
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid convert`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     parser.epilog = (
         "Exit status: 0 all converted, 3 some skipped, 1 none converted (nothing written), "
         "2 bad arguments or inputs. Format: docs/dataset_format.md."
@@ -48,6 +53,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``handroid convert``; the exit status of the parser's epilog (0, 1, 2 or 3).
+
+    Args:
+        args: the parsed options of :func:`add_arguments`.
+    """
     from handroid_data.convert import ConvertError, convert
     from handroid_data.metadata_defaults import MissingMetadataError
 

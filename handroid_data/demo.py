@@ -27,6 +27,11 @@ SHIPPED_WALK = Path(__file__).resolve().parents[1] / "assets" / "policies" / "tr
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid demo`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     parser.add_argument("--out", type=Path, help="output folder (default: a new temporary folder)")
     parser.add_argument(
         "--quick",

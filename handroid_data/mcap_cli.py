@@ -23,6 +23,11 @@ from handroid_data.rosbag2_metadata import ROSBAG2_METADATA_NAME, parse_rosbag2_
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid mcap`` (info / recover) options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="mcap_command", metavar="ACTION", required=True)
     info = sub.add_parser("info", help="topics, counts, rates, duration, metadata, completeness")
     info.add_argument("file", help="episode .mcap (or .mcap.part)")
@@ -82,6 +87,11 @@ def info_dict(scan: McapScan) -> dict[str, Any]:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    """Run ``handroid mcap info``: print the episode's summary; the exit status.
+
+    Args:
+        args: the parsed options of the ``info`` action.
+    """
     from handroid_data.episode_reader import EpisodeReader
     from handroid_data.metadata_defaults import MissingMetadataError
 
@@ -132,6 +142,11 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_recover(args: argparse.Namespace) -> int:
+    """Run ``handroid mcap recover``; the exit status (a :class:`RecoveryStatus`).
+
+    Args:
+        args: the parsed options of the ``recover`` action.
+    """
     from handroid_data.mcap_recover import RecoveryStatus, recover
 
     source = resolve_recording(args.input)

@@ -34,6 +34,15 @@ class RecoveryStatus(IntEnum):
 
 @dataclass(frozen=True)
 class RecoveryResult:
+    """What :func:`recover` kept and lost.
+
+    Args:
+        source: the damaged or unfinished file read.
+        output: the complete file written, ``None`` when nothing could be read (nothing written).
+        kept: topic -> number of messages written to the output.
+        loss: the damaged or missing regions of the source.
+    """
+
     source: Path
     output: Path | None  # None when nothing could be read (no output written)
     kept: dict[str, int]  # messages per topic written to the output

@@ -56,6 +56,15 @@ _CHUNK, _MESSAGE_INDEX = 6, 7
 
 @dataclass(frozen=True)
 class SchemaRecord:
+    """An MCAP Schema record as read.
+
+    Args:
+        id: the schema id channels refer to.
+        name: the schema name (the message type).
+        encoding: the schema encoding, e.g. ``ros2msg``.
+        data: the schema text, as bytes.
+    """
+
     id: int
     name: str
     encoding: str
@@ -64,6 +73,16 @@ class SchemaRecord:
 
 @dataclass(frozen=True)
 class ChannelRecord:
+    """An MCAP Channel record as read.
+
+    Args:
+        id: the channel id messages refer to.
+        schema_id: the id of its :class:`SchemaRecord`.
+        topic: the topic name.
+        message_encoding: the message encoding, e.g. ``cdr``.
+        metadata: the channel's metadata.
+    """
+
     id: int
     schema_id: int
     topic: str
@@ -73,6 +92,16 @@ class ChannelRecord:
 
 @dataclass(frozen=True)
 class RawMessage:
+    """An MCAP Message record as read, its data still encoded.
+
+    Args:
+        channel_id: the id of its :class:`ChannelRecord`.
+        sequence: the writer's sequence number.
+        log_time: time the message was logged, ns.
+        publish_time: time the message was published, ns.
+        data: the encoded message.
+    """
+
     channel_id: int
     sequence: int
     log_time: int  # ns

@@ -21,6 +21,11 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:
+    """The conjugate of wxyz quaternions (..., 4): the inverse rotation of unit ones.
+
+    Args:
+        q: quaternions, scalar first, last axis of size 4.
+    """
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 

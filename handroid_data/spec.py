@@ -37,11 +37,15 @@ class SpecError(HandroidError):
 
 
 class JointType(StrEnum):
+    """How a joint moves: revolute (position in rad) or prismatic (position in m)."""
+
     REVOLUTE = "revolute"
     PRISMATIC = "prismatic"
 
 
 class EmbodimentName(StrEnum):
+    """The robot's two embodiments: the hand and the humanoid."""
+
     HAND = "hand"
     HUMANOID = "humanoid"
 
@@ -217,6 +221,21 @@ class Embodiment:
 
 @dataclass(frozen=True)
 class RobotSpec:
+    """The whole robot: joints in spec order, embodiments, modules and actuators.
+
+    The one source the scenes, the backends, the recordings and the datasets are built from
+    (:data:`SPEC`).
+
+    Args:
+        version: the spec version (``SPEC_VERSION``).
+        joints: the 27 joints, in spec order (the order of every joint vector).
+        embodiments: embodiment name -> which joints it drives and holds.
+        modules: the robot's modules (digits / limbs).
+        actuators: actuator model name -> its simulated servo model.
+        total_mass: the robot's mass, kg.
+        humanoid_height: the standing height at the humanoid default pose, m.
+    """
+
     version: str
     joints: tuple[Joint, ...]
     embodiments: dict[str, Embodiment]

@@ -234,6 +234,14 @@ def joint_state_msg(
 
 
 def pose_msg(t_ns: int, position: np.ndarray, quat_wxyz: np.ndarray, frame_id: str) -> dict[str, Any]:
+    """A ``geometry_msgs/PoseStamped`` message dict.
+
+    Args:
+        t_ns: the header stamp, ns.
+        position: (3,) position, m, in ``frame_id``.
+        quat_wxyz: (4,) orientation quaternion, scalar first, in ``frame_id``.
+        frame_id: the frame the pose is expressed in.
+    """
     return {
         "header": _header(t_ns, frame_id),
         "pose": {"position": _xyz(position), "orientation": _quat(quat_wxyz)},
@@ -261,6 +269,14 @@ def points_msg(t_ns: int, points: np.ndarray, frame_id: str) -> dict[str, Any]:
 
 
 def operator_hand_msg(t_ns: int, keypoints: np.ndarray, wrist: np.ndarray, valid: bool) -> dict[str, Any]:
+    """An operator hand message dict (the teleop input topic), frame ``operator_wrist``.
+
+    Args:
+        t_ns: the header stamp, ns.
+        keypoints: (21, 3) hand keypoints, m, in the wrist frame (MANO order).
+        wrist: (4, 4) wrist pose in the operator world (m).
+        valid: whether the hand was tracked.
+    """
     return {
         "header": _header(t_ns, "operator_wrist"),
         "keypoints": [_xyz(k) for k in keypoints],

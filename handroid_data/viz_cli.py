@@ -20,6 +20,11 @@ from handroid_data.recording_options_cli import add_recording_options, flag_erro
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid viz`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     parser.add_argument("path", type=Path, help="MCAP episode, LeRobot dataset root or evaluation folder")
     parser.add_argument("--episode", type=int, default=None, help="dataset episode index (or N-th recording)")
     parser.add_argument("--save", type=Path, default=None, metavar="OUT.rrd", help="write the recording here")
@@ -49,6 +54,11 @@ def viewer_command() -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``handroid viz``: log the recording to Rerun (saved, spawned or served); the exit status.
+
+    Args:
+        args: the parsed options of :func:`add_arguments`.
+    """
     import rerun as rr
 
     from handroid_data.metadata_defaults import MissingMetadataError

@@ -51,6 +51,17 @@ class CommandSource:
 
 
 class FileCommands(CommandSource):
+    """Commands from a JSON or CSV file of ``t, vx, vy, yaw_rate`` rows (the module docstring).
+
+    Args:
+        path: the command file.
+        low: (3,) lowest vx (m/s), vy (m/s), yaw rate (rad/s) the policy was trained on.
+        high: (3,) highest vx, vy, yaw rate, same units.
+
+    Raises:
+        CommandError: the file is missing or cannot be parsed (the message names the file).
+    """
+
     def __init__(self, path: Path, low: np.ndarray, high: np.ndarray) -> None:
         super().__init__(low, high)
         self.path = Path(path)
@@ -97,6 +108,14 @@ def _read_rows(path: Path) -> np.ndarray:
 
 
 class KeyboardCommands(CommandSource):
+    """Commands stepped by keys on the terminal (w/s, a/d, q/e; space: stop).
+
+    Args:
+        low: (3,) lowest vx (m/s), vy (m/s), yaw rate (rad/s) the policy was trained on.
+        high: (3,) highest vx, vy, yaw rate, same units.
+        stream: the terminal to read keys from (default: ``sys.stdin``).
+    """
+
     STEP = np.array([0.02, 0.02, 0.1])
     KEYS = {"w": (0, 1), "s": (0, -1), "a": (1, 1), "d": (1, -1), "q": (2, 1), "e": (2, -1)}
 

@@ -11,6 +11,11 @@ from envs.objects import OBJECTS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid eval`` (grasp / track / velocity) options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="eval_command", metavar="TASK", required=True)
     p = sub.add_parser("grasp", help="per-object success on held-out poses, in the paper's Table 1 format")
     p.add_argument(

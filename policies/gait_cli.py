@@ -48,6 +48,11 @@ def _range(flag: str) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid gait`` (plan / play) options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="gait_command", metavar="ACTION", required=True)
     plan = sub.add_parser(
         "plan", help="plan a walking reference motion (.npz)", description="plan a walking reference"

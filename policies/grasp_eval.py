@@ -25,6 +25,14 @@ SCRIPTED = "scripted"
 
 @dataclass(frozen=True)
 class EvalResult:
+    """Grasp successes per object of one policy on the held-out poses.
+
+    Args:
+        policy: the policy evaluated (``scripted`` or its checkpoint folder).
+        seed: the evaluation seed.
+        counts: object key -> (successes, trials).
+    """
+
     policy: str
     seed: int
     counts: dict[str, tuple[int, int]]  # object key -> (successes, trials)
@@ -91,12 +99,23 @@ def evaluate(
 
 
 def write_results(result: EvalResult, out: Path) -> None:
+    """Write ``results.json``, ``results.md`` and ``results.png`` into ``out``.
+
+    Args:
+        result: the evaluation.
+        out: an existing folder; the files are replaced atomically.
+    """
     _atomic(out / "results.json", json.dumps(result.to_dict(), indent=2))
     _atomic(out / "results.md", results_table(result))
     plot_results(result, out / "results.png")
 
 
 def results_table(result: EvalResult) -> str:
+    """The results as a Markdown table beside the paper's Table 1 (successes out of trials).
+
+    Args:
+        result: the evaluation.
+    """
     keys = list(result.counts)
     names = [OBJECTS[k].name for k in keys]
     ours = [f"{s}/{n}" for s, n in result.counts.values()]
@@ -115,6 +134,12 @@ def results_table(result: EvalResult) -> str:
 
 
 def plot_results(result: EvalResult, path: Path) -> None:
+    """A bar chart of the success rate per object beside the paper's, as PNG.
+
+    Args:
+        result: the evaluation.
+        path: the PNG file to write.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

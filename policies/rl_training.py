@@ -125,6 +125,17 @@ class TrainSettings:
 
 @dataclass(frozen=True)
 class TrainSummary:
+    """What a PPO training run did (printed at its end).
+
+    Args:
+        iterations: PPO iterations run.
+        env_steps: environment steps collected, all envs together.
+        seconds: wall-clock duration, s.
+        episode_return: mean episode return over the last 20 logged iterations.
+        fall_rate: the fraction (0..1) of episodes that ended in a fall, same iterations.
+        out: the output folder (the policy file is in it).
+    """
+
     iterations: int
     env_steps: int
     seconds: float

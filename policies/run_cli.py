@@ -18,6 +18,11 @@ from envs.backends import add_backend_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid run`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     parser.add_argument("--policy", type=Path, required=True, help="policy folder (handroid train ... --out)")
     add_backend_arguments(parser)
     parser.add_argument(

@@ -8,6 +8,11 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid train`` (grasp / track / velocity) options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="train_command", metavar="TASK", required=True)
     p = sub.add_parser("grasp", help="diffusion policy: object cloud + proprioception -> action chunks")
     p.add_argument(

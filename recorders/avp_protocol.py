@@ -101,6 +101,12 @@ def matrix_to_numpy(msg) -> np.ndarray:
 
 
 def fill_matrix(msg, mat: np.ndarray) -> None:
+    """Set the 16 ``m<row><col>`` fields of a protobuf matrix message from ``mat``.
+
+    Args:
+        msg: the protobuf ``Matrix4x4`` message, written in place.
+        mat: (4, 4) the matrix (a pose: m for the translation).
+    """
     for r in range(4):
         for c in range(4):
             setattr(msg, f"m{r}{c}", float(mat[r, c]))

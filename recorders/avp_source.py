@@ -20,6 +20,16 @@ from recorders.operator_frame import HandSource, OperatorFrame, SourceError, che
 
 
 class AvpSource(HandSource):
+    """Hand frames from an Apple Vision Pro (the module docstring).
+
+    Args:
+        host: the Vision Pro's address.
+        port: the VisionProTeleop gRPC port.
+        side: the hand to follow, ``"right"`` or ``"left"``.
+        retry_s: wait between connection attempts, s.
+        connect_timeout: how long :meth:`start` waits for the first frame, s.
+    """
+
     def __init__(
         self,
         host: str,

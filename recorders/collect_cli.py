@@ -11,6 +11,11 @@ from envs.objects import OBJECTS, object_keys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid collect grasp`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="collect_command", metavar="TASK", required=True)
     p = sub.add_parser(
         "grasp", help="record scripted grasp demonstrations and convert them to a LeRobot dataset"

@@ -36,6 +36,16 @@ CONTROL_HZ = 30.0
 
 @dataclass(frozen=True)
 class TrialResult:
+    """One scripted grasp demonstration.
+
+    Args:
+        key: the object's key.
+        trial: the trial number (the placement's index).
+        success: whether the object was lifted and held.
+        max_lift: the highest the object rose above its rest, m.
+        path: the recorded episode, if any.
+    """
+
     key: str
     trial: int
     success: bool

@@ -35,6 +35,23 @@ from recorders.synthetic_source import OperatorCommand, SyntheticOperator
 
 @dataclass(frozen=True)
 class GraspStrategy:
+    """How the scripted operator grasps one object (positions in m, angles in rad).
+
+    Args:
+        height: palm centre above the table at the grasp, m.
+        lateral: object centre from the palm centre along the fingers, m.
+        clearance: palm face to object surface at the grasp, m.
+        leg_flex: middle / ring: MCP and PIP flexion when closed, rad.
+        arm_flex: index / little: MCP and PIP flexion when closed, rad.
+        thumb_flex: the thumb's three flexions when closed, rad.
+        lift: how high the object is lifted, m.
+        face_aligned: approach along the object's yaw (boxes) rather than radially (round objects).
+        flip_yaw: side, face-aligned: beyond this yaw of the object from its bearing (rad), the hand
+            turns half a turn about the palm normal (see the comment on the field).
+        approach: ``"side"`` or ``"top"`` (the module docstring).
+        squeeze: top: the squeeze axis, rad from the object's x axis.
+    """
+
     height: float = 0.06  # m, palm centre above the table at the grasp
     lateral: float = 0.07  # m, object centre from the palm centre along the fingers
     clearance: float = 0.0  # m, palm face to object surface at the grasp

@@ -18,6 +18,11 @@ from handroid_data.errors import HandroidError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid keyframe`` (edit / play / export) options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
 
     edit = sub.add_parser("edit", help="open the keyframe editor (Viser, in the browser)")

@@ -74,7 +74,7 @@ def canonical_hand_frame(keypoints: np.ndarray, side: str = "right") -> np.ndarr
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for two 3-vectors (np.cross costs 20 us, a tenth of a retargeting frame)."""
+    """The cross product a x b of two 3-vectors (np.cross costs 20 us, a tenth of a retargeting frame)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 

@@ -18,6 +18,11 @@ from envs.scenes import SCENE_EMBODIMENT
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``handroid record teleop`` options to ``parser`` and set its ``run``.
+
+    Args:
+        parser: the subcommand's parser (from :func:`handroid_data.cli.build_parser`).
+    """
     sub = parser.add_subparsers(dest="record_command", metavar="KIND", required=True)
     p = sub.add_parser("teleop", help="teleoperate the hand (and the arm) and record the episode")
     p.add_argument("--source", required=True, help="avp:HOST[:PORT] | replay:PATH | synthetic[:SCRIPT]")

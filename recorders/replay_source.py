@@ -16,6 +16,17 @@ from recorders.operator_frame import HandSource, OperatorFrame, SourceError, che
 
 
 class ReplaySource(HandSource):
+    """Hand frames replayed from a ``.npy`` / ``.npz`` file (the module docstring).
+
+    Args:
+        path: the file: keypoints (T, 21, 3) in m, wrist frame; optional wrist poses and times.
+        rate: the sample rate when the file has no times, Hz.
+        side: the hand the frames are of, ``"right"`` or ``"left"``.
+
+    Raises:
+        SourceError: the file cannot be read or its arrays have the wrong shapes.
+    """
+
     def __init__(self, path: str | Path, rate: float = 30.0, side: str = "right"):
         self.path = Path(path)
         self.side = side

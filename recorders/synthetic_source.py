@@ -23,6 +23,13 @@ PALM_DOWN = np.column_stack([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
 
 @dataclass(frozen=True)
 class OperatorCommand:
+    """What a synthetic operator does at one instant.
+
+    Args:
+        hand: a hand pose, or the 21 keypoints (21, 3) themselves (m, wrist frame).
+        wrist: (4, 4) the wrist pose in the operator world (m).
+    """
+
     hand: HandPose | np.ndarray  # a hand pose, or the 21 keypoints (21, 3) themselves (m, wrist frame)
     wrist: np.ndarray  # (4, 4) wrist pose in the operator world, m
 
@@ -37,12 +44,22 @@ def _pose(position, rotation=PALM_DOWN) -> np.ndarray:
 
 
 def open_close(t: float) -> OperatorCommand:
+    """Script: the hand opens and closes (4 s period) while the wrist circles (3 cm, 6 s).
+
+    Args:
+        t: time since the start, s.
+    """
     c = 0.5 - 0.5 * np.cos(2 * np.pi * t / 4.0)
     circle = 0.03 * np.array([np.cos(2 * np.pi * t / 6.0) - 1.0, np.sin(2 * np.pi * t / 6.0), 0.0])
     return OperatorCommand(HandPose(closure=(0.6 * c, c, c, c, c), spread=0.3 * (1 - c)), _pose(circle))
 
 
 def pinch(t: float) -> OperatorCommand:
+    """Script: the thumb and index close toward a pinch and open again (3 s period), the wrist still.
+
+    Args:
+        t: time since the start, s.
+    """
     c = 0.5 - 0.5 * np.cos(2 * np.pi * t / 3.0)
     return OperatorCommand(
         HandPose(closure=(0.35 + 0.35 * c, 0.2 + 0.45 * c, 0.1, 0.1, 0.1), opposition=0.2), _pose(0)
@@ -50,6 +67,11 @@ def pinch(t: float) -> OperatorCommand:
 
 
 def still(t: float) -> OperatorCommand:
+    """Script: the hand relaxed (:class:`HandPose` defaults), the wrist still.
+
+    Args:
+        t: time since the start, s (unused).
+    """
     return OperatorCommand(HandPose(), _pose(np.zeros(3)))
 
 

@@ -40,6 +40,21 @@ loop's episode sink (``None`` when not recording); e.g. the grasp task logs the 
 
 @dataclass
 class TeleopStats:
+    """Counters and timings of a teleop run (:meth:`summary` is what the CLI prints).
+
+    Args:
+        ticks: control ticks run.
+        late_ticks: ticks that started more than one period late (realtime only).
+        held_ticks: ticks without a fresh valid frame: the last command was held.
+        tracking_losses: times a tracked hand was lost (a held tick after a tracked one).
+        speed_limited_ticks: ticks where a hand command was cut to the servos' speed.
+        interrupted: whether the run was stopped (Ctrl-C) before its end.
+        retarget_ms: retargeting time of each retargeted tick, ms.
+        tick_ms: duration of each tick, ms.
+        residual_mm: per retargeted tick, the retargeting residual of each keypoint group, mm.
+        wall_s: wall-clock duration of the run, s.
+    """
+
     ticks: int = 0
     late_ticks: int = 0  # ticks that started more than one period late (realtime only)
     held_ticks: int = 0  # ticks without a fresh valid frame: the last command was held

@@ -35,6 +35,16 @@ class Workspace:
 
 @dataclass
 class WristMapper:
+    """The relative wrist-to-flange mapping then the arm IK (the module docstring).
+
+    Args:
+        ik: the FR3 IK the target goes through.
+        base_from_operator: (3, 3) rotation from the operator world into the arm base frame
+            (``R_bo``; identity when the operator faces the robot's +x).
+        workspace: the box (m, arm base frame) the flange target is clipped to.
+        motion_scale: ``s``, the factor on the operator's wrist displacement.
+    """
+
     ik: ArmIK = field(default_factory=ArmIK)
     base_from_operator: np.ndarray = field(default_factory=lambda: np.eye(3))
     workspace: Workspace = field(default_factory=Workspace)

@@ -35,6 +35,8 @@ class GaitError(HandroidError):
 
 
 class Side(StrEnum):
+    """A foot: left or right."""
+
     LEFT = "left"
     RIGHT = "right"
 
@@ -205,7 +207,8 @@ def plan_from_command(
         vy: Lateral velocity, m/s (+y = to the robot's left).
         yaw_rate: Turning rate, rad/s (+ = counter-clockwise seen from above).
         duration: Length of the whole plan, s, standing phases included; as many steps as fit.
-        start_left, start_right: Where the feet stand at the start (side by side).
+        start_left: Where the left foot stands at the start (beside the right one).
+        start_right: Where the right foot stands at the start.
         timing: The contact schedule's durations.
     """
     for name, value in (("vx", vx), ("vy", vy), ("yaw_rate", yaw_rate), ("duration", duration)):

@@ -1,5 +1,7 @@
-"""Pre/post-processors of the LeRobot grasp policy: lerobot's default pipeline (rename, batch
-dim, device, ``NormalizerProcessorStep``; ``UnnormalizerProcessorStep``, cpu) with two changes:
+"""Pre/post-processors of the LeRobot grasp policy: lerobot's default pipeline with two changes.
+
+The default pipeline: rename, batch dim, device, ``NormalizerProcessorStep``;
+``UnnormalizerProcessorStep``, cpu. The changes:
 
 * only ``observation.state`` and ``action`` are normalised (min-max to [-1, 1]); the point
   cloud stays in metres in the base frame (the model centres it itself; per-point min-max

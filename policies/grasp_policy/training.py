@@ -152,6 +152,13 @@ def lr_factor(step: int, warmup: int, total: int) -> float:
 
 @torch.no_grad()
 def ema_update(ema: torch.nn.Module, model: torch.nn.Module, decay: float) -> None:
+    """Move ``ema``'s weights toward ``model``'s: ``ema = decay * ema + (1 - decay) * model``.
+
+    Args:
+        ema: the exponential moving average of the model, updated in place.
+        model: the model being trained (same architecture).
+        decay: the EMA decay per step, in [0, 1].
+    """
     for e, p in zip(ema.parameters(), model.parameters(), strict=True):
         e.lerp_(p.detach(), 1.0 - decay)
 

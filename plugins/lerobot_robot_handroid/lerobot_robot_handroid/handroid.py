@@ -28,6 +28,12 @@ KEYS = tuple(f"{name}.pos" for name in JOINT_NAMES)
 
 
 class Handroid(Robot):
+    """Handroid as a lerobot ``Robot`` (``--robot.type=handroid``; the module docstring).
+
+    Args:
+        config: the port, baud rate, calibration and safety settings (:class:`HandroidConfig`).
+    """
+
     config_class = HandroidConfig
     name = "handroid"
 

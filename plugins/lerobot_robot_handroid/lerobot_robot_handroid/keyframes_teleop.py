@@ -16,6 +16,12 @@ from lerobot_robot_handroid.handroid import KEYS
 
 
 class HandroidKeyframes(Teleoperator):
+    """A keyframe motion as a lerobot ``Teleoperator`` (``--teleop.type=handroid_keyframes``).
+
+    Args:
+        config: the keyframe file and whether to loop it (:class:`HandroidKeyframesConfig`).
+    """
+
     config_class = HandroidKeyframesConfig
     name = "handroid_keyframes"
 
