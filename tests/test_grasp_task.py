@@ -93,5 +93,5 @@ def test_tiny_evaluation_writes_table_json_and_png(tmp_path):
 def test_evaluate_rejects_a_missing_checkpoint(tmp_path):
     from handroid_data.errors import HandroidError
 
-    with pytest.raises(HandroidError, match="--policy: expected 'scripted' or a trained checkpoint folder"):
+    with pytest.raises(HandroidError, match="policy: expected 'scripted' or a trained checkpoint folder"):
         evaluate(str(tmp_path / "missing"), ["wd40"], trials=1, seed=0, out=tmp_path / "out")
