@@ -21,6 +21,7 @@ import numpy as np
 
 from envs.humanoid_batch import OBSERVED
 from envs.randomization import Randomization
+from envs.task_config import from_json_dict
 from handroid_data.errors import HandroidError
 from handroid_data.joint_addresses import joint_addresses
 from handroid_data.reference_motion import ReferenceMotion
@@ -123,16 +124,12 @@ class TrackingConfig:
     @classmethod
     def from_dict(cls, raw: dict) -> TrackingConfig:
         """The configuration from its ``dataclasses.asdict`` form (``config.json``'s ``task``)."""
-
-        def tup(d: dict) -> dict:
-            return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
-
-        return cls(
-            **tup({k: v for k, v in raw.items() if k not in ("rewards", "terminations", "randomization")}),
-            rewards=TrackingRewards(**tup(raw["rewards"])),
-            terminations=TrackingTerminations(**raw["terminations"]),
-            randomization=Randomization(**tup(raw["randomization"])),
-        )
+        nested = {
+            "rewards": TrackingRewards,
+            "terminations": TrackingTerminations,
+            "randomization": Randomization,
+        }
+        return from_json_dict(cls, raw, nested)
 
     def __post_init__(self) -> None:
         if self.action_offset not in ("reference", "default"):

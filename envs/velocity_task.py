@@ -25,6 +25,7 @@ import numpy as np
 
 from envs.humanoid_batch import OBSERVED
 from envs.randomization import Randomization
+from envs.task_config import from_json_dict
 from envs.tracking_task import CONTROLLED, projected_gravity
 from handroid_data.errors import HandroidError
 from handroid_data.rotations import quat_apply_inverse, yaw_quat
@@ -114,15 +115,8 @@ class VelocityConfig:
     @classmethod
     def from_dict(cls, raw: dict) -> VelocityConfig:
         """The configuration from its ``dataclasses.asdict`` form (``config.json``'s ``task``)."""
-
-        def tup(d: dict) -> dict:
-            return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
-
         nested = {"commands": VelocityCommands, "rewards": VelocityRewards, "randomization": Randomization}
-        return cls(
-            **{k: v for k, v in raw.items() if k not in nested},
-            **{k: c(**tup(raw[k])) for k, c in nested.items() if k in raw},
-        )
+        return from_json_dict(cls, raw, nested)
 
 
 def actor_observation(

@@ -120,15 +120,6 @@ class FeasibilityLimits:
     swing_error: float = 0.005
     limit_violation: float = 1e-6
 
-    def line(self) -> str:
-        return (
-            f"{self.frames} frames ({self.duration:.2f} s), anchor travels {self.distance:.3f} m; "
-            f"ZMP margin {self.zmp_margin * 1e3:.1f} mm (desired {self.desired_zmp_margin * 1e3:.1f} mm, "
-            f"whole-body {self.multibody_zmp_margin * 1e3:.1f} mm), "
-            f"CoM error {self.com_error * 1e3:.2f} mm, stance slip {self.stance_slip * 1e3:.2f} mm, "
-            f"swing error {self.swing_error * 1e3:.2f} mm, joint-limit excess {self.limit_violation:.1e}"
-        )
-
 
 def stance_slip(stance: np.ndarray, sole_pos: np.ndarray) -> float:
     """Largest displacement (m) of a sole during one contact.
