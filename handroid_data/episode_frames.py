@@ -26,7 +26,17 @@ from handroid_data import topics as tp
 from handroid_data.arm_spec import ARM_JOINT_NAMES
 from handroid_data.episode_reader import EpisodeReader
 from handroid_data.errors import HandroidError
-from handroid_data.feature_keys import ACTION, EE_POSE, OBJECT_POSE, OPERATOR_KEYPOINTS, POINT_CLOUD, STATE
+from handroid_data.feature_keys import (
+    ACTION,
+    EE_POSE,
+    JOINT_COMMANDS,
+    OBJECT_POSE,
+    OPERATOR_KEYPOINTS,
+    POINT_CLOUD,
+    STATE,
+    VELOCITY_COMMAND,
+    imu_key,
+)
 from handroid_data.metadata_defaults import FilledMetadata, MetadataDefaults, MissingMetadataError
 from handroid_data.resample import (
     ResampleError,
@@ -41,6 +51,11 @@ from handroid_data.topic_map import TopicMap
 
 POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "qw", "qx", "qy", "qz")
 """Layout of a 7-D pose feature: position (m) then unit quaternion ``wxyz``."""
+IMU_NAMES: tuple[str, ...] = ("qw", "qx", "qy", "qz", "wx", "wy", "wz", "ax", "ay", "az")
+"""Layout of an IMU feature: orientation ``wxyz``, angular velocity (rad/s), linear
+acceleration (m/s^2), in the IMU's frame."""
+COMMAND_NAMES: tuple[str, ...] = ("vx", "vy", "yaw_rate")
+"""Layout of the velocity-command feature (m/s, m/s, rad/s; heading frame)."""
 
 
 class EpisodeSkipped(HandroidError):
@@ -49,13 +64,21 @@ class EpisodeSkipped(HandroidError):
 
 @dataclass(frozen=True)
 class StreamLayout:
-    """Which optional streams a recording has; they decide the features (and the required topics)."""
+    """Which optional streams a recording has; they decide the features (and the required topics).
+
+    ``imus``: the IMUs that become features (a humanoid recording's; none otherwise);
+    ``teacher``: a distillation rollout with a teacher's labels (``/teacher/joint_commands``),
+    which become the ``action`` while the targets sent become ``observation.joint_commands``.
+    """
 
     arm: bool
     ee_pose: bool
     object_pose: bool
     point_cloud: bool
     operator: bool
+    velocity_command: bool = False
+    teacher: bool = False
+    imus: tuple[str, ...] = ()
 
     @classmethod
     def of(cls, reader: EpisodeReader) -> StreamLayout:
@@ -73,6 +96,9 @@ class StreamLayout:
             object_pose=tp.OBJECT_POSE in has,
             point_cloud=tp.OBJECT_POINTS in has,
             operator=tp.OPERATOR_HAND in has,
+            velocity_command=tp.VELOCITY_COMMAND in has,
+            teacher=tp.TEACHER_JOINT_COMMANDS in has,
+            imus=tuple(sorted(reader.imu_names())) if reader.metadata.get("embodiment") == "humanoid" else (),
         )
 
     @property
@@ -99,6 +125,12 @@ class StreamLayout:
                 "shape": (tp.KEYPOINT_COUNT, 3),
                 "names": ["keypoints", "xyz"],
             }
+        if self.velocity_command:
+            out[VELOCITY_COMMAND] = {"dtype": "float32", "shape": (3,), "names": list(COMMAND_NAMES)}
+        if self.teacher:
+            out[JOINT_COMMANDS] = {"dtype": "float32", "shape": (n,), "names": list(self.joint_names)}
+        for name in self.imus:
+            out[imu_key(name)] = {"dtype": "float32", "shape": (len(IMU_NAMES),), "names": list(IMU_NAMES)}
         return out
 
 
@@ -195,6 +227,14 @@ def read_episode(
     if layout.operator:
         t_op, kp, _, _ = reader.operator_hand()
         times[tp.OPERATOR_HAND] = t_op
+    if layout.velocity_command:
+        t_vc, vc = reader.velocity_commands()
+        times[tp.VELOCITY_COMMAND] = t_vc
+    if layout.teacher:
+        t_tc, tc = reader.teacher_joint_commands()
+        times[tp.TEACHER_JOINT_COMMANDS] = t_tc
+    imus = {name: reader.imu(name) for name in layout.imus}
+    times |= {tp.imu_topic(name): imu[0] for name, imu in imus.items()}
 
     try:
         ticks = tick_grid(list(times.values()), fps)
@@ -224,6 +264,17 @@ def read_episode(
             frames[key] = np.concatenate(pose, axis=1).astype(np.float32)
     if layout.operator:
         frames[OPERATOR_KEYPOINTS] = hold_latest(t_op, kp, ticks).astype(np.float32)
+    if layout.velocity_command:
+        frames[VELOCITY_COMMAND] = hold_latest(t_vc, vc, ticks).astype(np.float32)
+    if layout.teacher:
+        frames[JOINT_COMMANDS] = frames[ACTION]
+        frames[ACTION] = interpolate_linear(t_tc, tc, ticks).astype(np.float32)
+    for name, (t_imu, quat, gyro, accel) in imus.items():
+        parts = [
+            interpolate_slerp(t_imu, quat, ticks),
+            interpolate_linear(t_imu, np.hstack([gyro, accel]), ticks),
+        ]
+        frames[imu_key(name)] = np.concatenate(parts, axis=1).astype(np.float32)
 
     text = task if task else task_text(reader)
     if not text:

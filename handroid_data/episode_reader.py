@@ -144,6 +144,16 @@ class EpisodeReader:
         f = self._get(tp.JOINT_COMMANDS)
         return f.t_ns, f.fields["position"]
 
+    def teacher_joint_commands(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(t_ns (T,), the teacher's position targets (T,27))``, spec order."""
+        f = self._get(tp.TEACHER_JOINT_COMMANDS)
+        return f.t_ns, f.fields["position"]
+
+    def velocity_commands(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(t_ns (T,), command (T,3))``: vx, vy (m/s), yaw rate (rad/s), heading frame."""
+        f = self._get(tp.VELOCITY_COMMAND)
+        return f.t_ns, f.fields["command"]
+
     def arm_joint_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(t_ns, position (T,7), velocity (T,7), effort (T,7))`` in ``ARM_JOINT_NAMES`` order."""
         f = self._get(tp.ARM_JOINT_STATES)
@@ -296,7 +306,13 @@ class EpisodeReader:
     def _stack(
         self, where: str, topic: str, rows: list[dict[str, Any]], t_ns: np.ndarray
     ) -> dict[str, np.ndarray]:
-        if topic in (tp.JOINT_STATES, tp.JOINT_COMMANDS, tp.ARM_JOINT_STATES, tp.ARM_JOINT_COMMANDS):
+        if topic in (
+            tp.JOINT_STATES,
+            tp.JOINT_COMMANDS,
+            tp.ARM_JOINT_STATES,
+            tp.ARM_JOINT_COMMANDS,
+            tp.TEACHER_JOINT_COMMANDS,
+        ):
             names = ARM_JOINT_NAMES if topic.startswith("/arm/") else JOINT_NAMES
             for i, r in enumerate(rows):
                 if tuple(r["name"]) != names:
@@ -313,6 +329,8 @@ class EpisodeReader:
             shapes = {"points": rows[0]["points"].shape}
         elif topic == tp.OPERATOR_HAND:
             shapes = {"keypoints": (tp.KEYPOINT_COUNT, 3), "wrist": (4, 4), "valid": ()}
+        elif topic == tp.VELOCITY_COMMAND:
+            shapes = {"command": (3,)}
         else:  # IMU
             shapes = {"quat_wxyz": (4,), "angular_velocity": (3,), "linear_acceleration": (3,)}
         out: dict[str, np.ndarray] = {}
@@ -391,10 +409,15 @@ def _imu_fields(msg: Any) -> dict[str, Any]:
     return {"quat_wxyz": q, "angular_velocity": w, "linear_acceleration": a, "frame_id": msg.header.frame_id}
 
 
+def _twist_fields(msg: Any) -> dict[str, Any]:
+    return {"command": tp.decode_velocity_command(msg), "frame_id": msg.header.frame_id}
+
+
 _FIELDS = {
     tp.JOINT_STATE.name: _joint_fields,
     tp.POSE_STAMPED.name: _pose_fields,
     tp.POINT_CLOUD2.name: _points_fields,
     tp.OPERATOR_HAND_SCHEMA.name: _hand_fields,
     tp.IMU.name: _imu_fields,
+    tp.TWIST_STAMPED.name: _twist_fields,
 }

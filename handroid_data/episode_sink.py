@@ -40,5 +40,11 @@ class EpisodeSink(Protocol):
     ) -> None:
         """IMU ``name``: orientation, rad/s, m/s^2."""
 
+    def log_velocity_command(self, t: float, command: Any) -> None:
+        """A humanoid velocity command: vx, vy (m/s), yaw rate (rad/s), heading frame."""
+
+    def log_teacher_joint_commands(self, t: float, position: Any) -> None:
+        """A teacher policy's position targets (27) for the state logged at ``t``, rad / m."""
+
     def log_event(self, t: float, kind: str, **fields: Any) -> None:
         """An episode event (``docs/recording_format.md`` §3)."""

@@ -89,6 +89,8 @@ class EpisodeWriter:
         self._register(tp.OBJECT_POINTS, tp.POINT_CLOUD2, tp.points_msg)
         self._register(tp.OPERATOR_HAND, tp.OPERATOR_HAND_SCHEMA, tp.operator_hand_msg)
         self._register(tp.EVENTS, tp.EVENT_SCHEMA, _event_builder)
+        self._register(tp.TEACHER_JOINT_COMMANDS, tp.JOINT_STATE, _joint_command_builder(JOINT_NAMES))
+        self._register(tp.VELOCITY_COMMAND, tp.TWIST_STAMPED, tp.velocity_command_msg)
 
     # --- context manager ------------------------------------------------------------------
 
@@ -136,6 +138,18 @@ class EpisodeWriter:
         """The 27 joint position targets actually sent (the action), spec order, rad | m."""
         topic = tp.JOINT_COMMANDS
         self._put(topic, self._stamp(topic, t), (self._array(topic, "position", position, (_N,)),))
+
+    def log_teacher_joint_commands(self, t: float, position: Any) -> None:
+        """The 27 position targets a teacher policy would send at ``t`` (its label for the state
+        logged at ``t``; a distillation rollout), spec order, rad | m."""
+        topic = tp.TEACHER_JOINT_COMMANDS
+        self._put(topic, self._stamp(topic, t), (self._array(topic, "position", position, (_N,)),))
+
+    def log_velocity_command(self, t: float, command: Any) -> None:
+        """The humanoid's velocity command in force from ``t``: vx, vy (m/s) and yaw rate
+        (rad/s) in the heading frame (the torso's yaw)."""
+        topic = tp.VELOCITY_COMMAND
+        self._put(topic, self._stamp(topic, t), (self._array(topic, "command", command, (3,)),))
 
     def log_arm_joint_states(self, t: float, position: Any, velocity: Any, effort: Any) -> None:
         """The 7 arm joints in ``ARM_JOINT_NAMES`` order: rad, rad/s, N*m."""

@@ -27,6 +27,31 @@ EE_POSE = "observation.ee_pose"
 OPERATOR_KEYPOINTS = "observation.operator.keypoints"
 """Operator's 21 hand keypoints ``(21, 3)``, m, operator wrist frame (as received)."""
 
-DATASET_FEATURES: tuple[str, ...] = (STATE, ACTION, POINT_CLOUD, OBJECT_POSE, EE_POSE, OPERATOR_KEYPOINTS)
-"""Every feature a Handroid dataset may hold; the last four exist only where the recording has
-those streams (``docs/dataset_format.md`` §2)."""
+VELOCITY_COMMAND = "observation.velocity_command"
+"""The humanoid's velocity command ``(3,)``: vx, vy (m/s), yaw rate (rad/s), heading frame."""
+JOINT_COMMANDS = "observation.joint_commands"
+"""The position targets actually sent ``(27,)``, rad / m: in a dataset of distillation rollouts,
+where :data:`ACTION` is the teacher's label instead."""
+IMU_PREFIX = "observation.imu."
+"""IMU ``NAME``'s reading ``observation.imu.NAME`` ``(10,)``: orientation ``wxyz``, angular
+velocity (rad/s), linear acceleration (m/s^2), in the IMU's frame (humanoid datasets)."""
+
+
+def imu_key(name: str) -> str:
+    """The feature key of IMU ``name`` (``observation.imu.torso``)."""
+    return IMU_PREFIX + name
+
+
+DATASET_FEATURES: tuple[str, ...] = (
+    STATE,
+    ACTION,
+    POINT_CLOUD,
+    OBJECT_POSE,
+    EE_POSE,
+    OPERATOR_KEYPOINTS,
+    VELOCITY_COMMAND,
+    JOINT_COMMANDS,
+)
+"""Every fixed-name feature a Handroid dataset may hold (besides the ``observation.imu.NAME``
+ones); all but the first two exist only where the recording has those streams
+(``docs/dataset_format.md`` §2)."""

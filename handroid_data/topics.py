@@ -32,6 +32,10 @@ OBJECT_POSE = "/object/pose"
 OBJECT_POINTS = "/object/points"
 OPERATOR_HAND = "/operator/hand"
 IMU_PREFIX = "/imu/"
+VELOCITY_COMMAND = "/command/velocity"
+"""A humanoid velocity command (``geometry_msgs/msg/TwistStamped``, frame ``heading``)."""
+TEACHER_JOINT_COMMANDS = "/teacher/joint_commands"
+"""The 27 position targets a teacher policy would send (its label; distillation rollouts)."""
 EVENTS = "/episode/events"
 
 POSE_TOPICS: tuple[str, ...] = (EE_POSE, EE_TARGET, OBJECT_POSE)
@@ -99,6 +103,7 @@ _DEPENDENCIES: dict[str, str] = {
     "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z\n",
     "geometry_msgs/Quaternion": "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
     "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/Twist": "Vector3  linear\nVector3  angular\n",
     "sensor_msgs/PointField": (
         "uint8 INT8    = 1\nuint8 UINT8   = 2\nuint8 INT16   = 3\nuint8 UINT16  = 4\n"
         "uint8 INT32   = 5\nuint8 UINT32  = 6\nuint8 FLOAT32 = 7\nuint8 FLOAT64 = 8\n"
@@ -134,6 +139,13 @@ IMU = _ros2(
     "geometry_msgs/Vector3 linear_acceleration\nfloat64[9] linear_acceleration_covariance\n",
     *_HDR,
     "geometry_msgs/Quaternion",
+    "geometry_msgs/Vector3",
+)
+TWIST_STAMPED = _ros2(
+    "geometry_msgs/msg/TwistStamped",
+    "std_msgs/Header header\ngeometry_msgs/Twist twist\n",
+    *_HDR,
+    "geometry_msgs/Twist",
     "geometry_msgs/Vector3",
 )
 OPERATOR_HAND_SCHEMA = _ros2(
@@ -186,8 +198,10 @@ EVENT_SCHEMA_V1 = MessageSchema(
 
 def schema_for_topic(topic: str) -> MessageSchema | None:
     """The schema a canonical topic must have, or ``None`` for a non-canonical topic."""
-    if topic in (JOINT_STATES, JOINT_COMMANDS, ARM_JOINT_STATES, ARM_JOINT_COMMANDS):
+    if topic in (JOINT_STATES, JOINT_COMMANDS, ARM_JOINT_STATES, ARM_JOINT_COMMANDS, TEACHER_JOINT_COMMANDS):
         return JOINT_STATE
+    if topic == VELOCITY_COMMAND:
+        return TWIST_STAMPED
     if topic in POSE_TOPICS:
         return POSE_STAMPED
     if topic == OBJECT_POINTS:
@@ -283,6 +297,28 @@ def operator_hand_msg(t_ns: int, keypoints: np.ndarray, wrist: np.ndarray, valid
         "wrist_pose": wrist.reshape(16).tolist(),
         "tracking_valid": bool(valid),
     }
+
+
+HEADING_FRAME = "heading"
+"""Frame id of a velocity command: the torso's yaw frame (x forward, z up)."""
+
+
+def velocity_command_msg(t_ns: int, command: np.ndarray) -> dict[str, Any]:
+    """A ``TwistStamped`` of a velocity command (3,): vx, vy (m/s) and yaw rate (rad/s) in the
+    heading frame; the other three components are zero."""
+    return {
+        "header": _header(t_ns, HEADING_FRAME),
+        "twist": {
+            "linear": {"x": float(command[0]), "y": float(command[1]), "z": 0.0},
+            "angular": {"x": 0.0, "y": 0.0, "z": float(command[2])},
+        },
+    }
+
+
+def decode_velocity_command(msg: SimpleNamespace) -> np.ndarray:
+    """vx, vy (m/s), yaw rate (rad/s) (3,) of a ``TwistStamped``."""
+    t = msg.twist
+    return np.array([t.linear.x, t.linear.y, t.angular.z])
 
 
 def imu_msg(
