@@ -8,7 +8,8 @@ Observation groups (a ``TensorDict``):
 
 * ``"policy"``, what the robot measures (the paper's actor): the command (3), joint positions
   relative to the default pose (25), joint velocities (25, rad/s), the previous action (9) and,
-  with ``actor_imu``, the torso IMU's angular velocity (3, rad/s) and projected gravity (3);
+  with ``actor_imu``, the torso IMU's angular velocity (3, rad/s) and projected gravity (3),
+  and with a gait clock its sine and cosine (2);
 * ``"critic"``: that plus the privileged state: the torso's linear and angular velocity (torso
   frame), projected gravity, and per foot its height above standing (m), flight time (s),
   contact state and normal contact force (in robot weights).
@@ -28,10 +29,12 @@ from envs.velocity_task import (
     FeetState,
     VelocityConfig,
     actor_observation,
+    gait_phase,
     heading_velocity,
     joint_targets,
     reward_terms,
     sample_commands,
+    swing_progress,
     tilt,
 )
 from handroid_data.rotations import quat_apply_inverse
@@ -109,6 +112,11 @@ class VelocityEnv(HumanoidVecEnv):
         self.air_time = np.where(contact, 0.0, self.air_time + self.dt)
         self.was_in_contact = contact
         feet = FeetState(contact, s["force"], s["height"], s["foot_speed"], self.air_time)
+        progress = None
+        if self.task.gait_period is not None:
+            moving = np.linalg.norm(self.command, axis=-1) > 1e-6
+            phase = gait_phase(self.task, self.episode_length_buf.numpy())
+            progress = swing_progress(self.task, phase, moving)
         terms = reward_terms(
             self.task.rewards,
             self.command,
@@ -124,6 +132,7 @@ class VelocityEnv(HumanoidVecEnv):
             landed,
             self.weight,
             self.sim.self_contact,
+            progress,
         )
         figures = {
             "lin_vel": np.linalg.norm(s["com_vel"][:, :2] - self.command[:, :2], axis=-1),
@@ -136,7 +145,14 @@ class VelocityEnv(HumanoidVecEnv):
     def _observe(self, s: dict[str, np.ndarray]) -> TensorDict:
         sim = self.sim
         actor = actor_observation(
-            self.task, self.command, sim.joint_pos, sim.joint_vel, self.action, sim.imu_gyro, sim.imu_quat
+            self.task,
+            self.command,
+            sim.joint_pos,
+            sim.joint_vel,
+            self.action,
+            sim.imu_gyro,
+            sim.imu_quat,
+            self.episode_length_buf.numpy(),
         )
         privileged = np.concatenate(
             [

@@ -11,7 +11,9 @@ kernels ``w exp(-|v_xy - v_cmd|^2 / sigma_v^2)`` and ``w exp(-(wz - wz_cmd)^2 / 
 (w = 2, sigma_v = 0.16 m/s, sigma_w = 0.50 rad/s) plus the regularisers it lists: upright
 torso, nominal posture, torso angular velocity about x and y and vertical velocity, joint
 limits, action rate, foot air time, swing-foot clearance, foot slip, soft landing, and
-self-collision. A rollout ends at the time limit or when the torso tilts beyond 70 deg.
+self-collision; with the gait clock (``VelocityConfig.gait_period``, an addition to the paper),
+a term for feet whose contact follows the clock. A rollout ends at the time limit or when the
+torso tilts beyond 70 deg.
 
 Frames: world z up. The *heading frame* is the torso's yaw: velocities are turned into it.
 All functions take (N, ...) numpy arrays for N robots.
@@ -66,6 +68,11 @@ class VelocityRewards:
     squared error to ``swing_height`` m of a foot moving faster than 5 cm/s horizontally, times
     that speed. ``foot_slip``: squared horizontal speed of a foot in contact. ``landing``: the
     part of a foot's contact force above the robot's weight, squared, in weights.
+    ``gait_contact`` (with a gait clock): per foot, +1 where its contact agrees with the
+    clock's schedule (:func:`stance_schedule`) and -0.3 where not, averaged over the feet.
+    ``swing_height_track`` (weight, sigma m; with a gait clock): per foot the clock swings,
+    ``exp(-(h - swing_height sin(pi p))^2 / sigma^2)`` of its height ``h`` above standing at
+    swing progress ``p``, summed over the feet.
     """
 
     lin_vel: tuple[float, float] = (2.0, 0.16)
@@ -77,27 +84,42 @@ class VelocityRewards:
     joint_limit: float = -10.0
     action_rate: float = -0.05
     air_time: float = 2.0
-    air_time_target: float = 0.15
+    air_time_target: float = 0.1
     clearance: float = -50.0
     swing_height: float = 0.015
     foot_slip: float = -1.0
     landing: float = -0.5
     self_collision: float = -1.0
     soft_limit: float = 0.95
+    gait_contact: float = 1.0
+    swing_height_track: tuple[float, float] = (2.0, 0.01)
 
 
 @dataclass(frozen=True)
 class VelocityConfig:
-    """The velocity task: control rate, physics step (``None``: the scene's 2 ms), action scale
+    """The velocity task: control rate, physics step (s; ``None``: the scene's 2 ms; 4 ms, as
+    ToddlerBot trains, steps 1.9x as many robots per second here, and the policy is evaluated
+    on ``SimRobot``'s 2 ms), action scale
     (the paper's 0.25 rad), episode length (s), tilt termination (deg), whether the actor sees
-    the torso IMU (gyro, projected gravity), commands, reward and randomisation."""
+    the torso IMU (gyro, projected gravity), commands, reward and randomisation.
+
+    ``gait_period`` (s) and ``swing_fraction``: the gait clock. The actor also sees
+    ``sin, cos(2 pi t / gait_period)`` (t: time since the episode began) and the reward's
+    ``gait_contact`` term asks each foot to swing for ``swing_fraction`` of every cycle, the
+    left in the first half and the right in the second, while a motion is commanded (both
+    feet down while standing). ``None``: no clock, the paper's actor exactly. The clock is
+    an addition to the paper's formulation: without it, 700 iterations (4.3 M steps) learnt
+    to stand and turn but never to step (docs/rl_velocity.md).
+    """
 
     control_hz: float = 50.0
-    physics_dt: float | None = None
+    physics_dt: float | None = 0.004
     action_scale: float = 0.25
     episode_s: float = 20.0
     max_tilt_deg: float = 70.0
     actor_imu: bool = True
+    gait_period: float | None = 0.6
+    swing_fraction: float = 0.35
     commands: VelocityCommands = field(default_factory=VelocityCommands)
     rewards: VelocityRewards = field(default_factory=VelocityRewards)
     randomization: Randomization = field(default_factory=Randomization)
@@ -106,6 +128,15 @@ class VelocityConfig:
         if not 0.0 < self.max_tilt_deg < 180.0:
             raise VelocityConfigError(
                 f"VelocityConfig: max_tilt_deg: expected 0 < value < 180, got {self.max_tilt_deg}"
+            )
+        if self.gait_period is not None and not self.gait_period > 2.0 / self.control_hz:
+            raise VelocityConfigError(
+                f"VelocityConfig: gait_period: expected more than two control periods (s) or None, "
+                f"got {self.gait_period}"
+            )
+        if not 0.0 < self.swing_fraction < 0.5:
+            raise VelocityConfigError(
+                f"VelocityConfig: swing_fraction: expected 0 < value < 0.5, got {self.swing_fraction}"
             )
         if self.episode_s * self.control_hz < 2:
             raise VelocityConfigError(
@@ -119,6 +150,27 @@ class VelocityConfig:
         return from_json_dict(cls, raw, nested)
 
 
+def gait_phase(cfg: VelocityConfig, step: np.ndarray) -> np.ndarray:
+    """The gait clock's phase in [0, 1) (N,) at control step ``step`` (N,) of the episode."""
+    return np.mod(np.asarray(step, dtype=float) / (cfg.control_hz * cfg.gait_period), 1.0)
+
+
+def swing_progress(cfg: VelocityConfig, phase: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """How far each foot (N, 2: left, right) is through the swing the clock gives it, in
+    [0, 1), and -1 where the clock wants it on the floor: the left swings for
+    ``swing_fraction`` of the cycle centred on phase 0.25, the right centred on 0.75; both
+    stand where ``moving`` (N,) is false."""
+    start = np.array([0.25, 0.75]) - 0.5 * cfg.swing_fraction
+    progress = (phase[:, None] - start) / cfg.swing_fraction
+    swing = (progress > 0.0) & (progress < 1.0) & np.asarray(moving, bool)[:, None]
+    return np.where(swing, progress, -1.0)
+
+
+def stance_schedule(cfg: VelocityConfig, phase: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """Which feet (N, 2) the clock wants on the floor (:func:`swing_progress` below 0)."""
+    return swing_progress(cfg, phase, moving) < 0.0
+
+
 def actor_observation(
     cfg: VelocityConfig,
     command: np.ndarray,
@@ -127,11 +179,13 @@ def actor_observation(
     previous_action: np.ndarray,
     imu_gyro: np.ndarray,
     imu_quat: np.ndarray,
+    step: np.ndarray | None = None,
 ) -> np.ndarray:
     """The actor's observation (N, D) float32: the command (3), the 25 active joints' positions
-    relative to the default pose (rad / m) and velocities, the previous action (9) and, with
-    ``cfg.actor_imu``, the torso IMU's angular velocity (rad/s, sensor frame) and projected
-    gravity. ``joint_pos`` / ``joint_vel`` (N, 27) in spec order."""
+    relative to the default pose (rad / m) and velocities, the previous action (9), with
+    ``cfg.actor_imu`` the torso IMU's angular velocity (rad/s, sensor frame) and projected
+    gravity, and with a gait clock its sine and cosine at control step ``step`` (N,) of the
+    episode. ``joint_pos`` / ``joint_vel`` (N, 27) in spec order."""
     parts = [
         command,
         joint_pos[:, OBSERVED] - DEFAULT_POSE[OBSERVED],
@@ -140,6 +194,13 @@ def actor_observation(
     ]
     if cfg.actor_imu:
         parts += [imu_gyro, projected_gravity(imu_quat)]
+    if cfg.gait_period is not None:
+        if step is None:
+            raise VelocityConfigError(
+                "actor_observation: step: a task with a gait clock needs the control step"
+            )
+        angle = 2.0 * np.pi * gait_phase(cfg, step)
+        parts += [np.sin(angle)[:, None], np.cos(angle)[:, None]]
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
@@ -198,6 +259,7 @@ def reward_terms(
     landed_air_time: np.ndarray,
     weight: float,
     self_contact: np.ndarray,
+    progress: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Each weighted reward term (N,) before the control-period scaling (module docstring).
 
@@ -216,6 +278,9 @@ def reward_terms(
         landed_air_time: (N, 2) s that each foot that landed had spent in the air.
         weight: the robot's weight, N.
         self_contact: (N,) 1 where robot geoms touch.
+        progress: (N, 2) each foot's progress through the swing the gait clock gives it, -1
+            where the clock wants it down (:func:`swing_progress`); ``None``: no clock, no
+            ``gait_contact`` and ``swing_height_track`` terms.
     """
     w_v, s_v = cfg.lin_vel
     w_w, s_w = cfg.yaw_rate
@@ -227,7 +292,7 @@ def reward_terms(
     swinging = feet.speed > 0.05
     clearance = np.where(swinging, (feet.height - cfg.swing_height) ** 2 * feet.speed, 0.0)
     overload = np.maximum(feet.force - weight, 0.0) / weight
-    return {
+    terms = {
         "lin_vel": w_v * np.exp(-np.sum((velocity[:, :2] - command[:, :2]) ** 2, axis=-1) / s_v**2),
         "yaw_rate": w_w * np.exp(-((yaw_rate - command[:, 2]) ** 2) / s_w**2),
         "upright": cfg.upright * np.sum(gravity[:, :2] ** 2, axis=-1),
@@ -244,3 +309,12 @@ def reward_terms(
         "landing": cfg.landing * np.sum(overload**2, axis=-1),
         "self_collision": cfg.self_collision * self_contact,
     }
+    if progress is not None:
+        stance = progress < 0.0
+        agree = np.where(feet.contact == stance, 1.0, -0.3)
+        terms["gait_contact"] = cfg.gait_contact * np.mean(agree, axis=-1)
+        w_h, s_h = cfg.swing_height_track
+        target = cfg.swing_height * np.sin(np.pi * np.clip(progress, 0.0, 1.0))
+        track = np.exp(-((feet.height - target) ** 2) / s_h**2)
+        terms["swing_height_track"] = w_h * np.sum(np.where(stance, 0.0, track), axis=-1)
+    return terms

@@ -353,3 +353,37 @@ def train(
         fall_rate=float(np.mean([r["fall_rate"] for r in tail])) if tail else float("nan"),
         out=out,
     )
+
+
+def task_overrides[T](path: Path, base: T) -> T:
+    """``base`` (a task configuration dataclass with ``from_dict``) with the fields a JSON file
+    sets, e.g.
+    ``{"rewards": {"body_pos": [1.0, 0.01]}, "randomization": {"push_velocity": 0.0}}``;
+    unknown keys are named with the file."""
+    path = Path(path)
+    try:
+        overrides = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise PolicyFolderError(f"{path}: no such task configuration file") from None
+    except json.JSONDecodeError as exc:
+        raise PolicyFolderError(f"{path}: not JSON ({exc})") from None
+    merged = asdict(base)
+
+    def merge(into: dict, new: dict, where: str) -> None:
+        if not isinstance(new, dict):
+            raise PolicyFolderError(f"{path}: {where or 'top level'}: expected an object, found {new!r}")
+        for key, value in new.items():
+            if key not in into:
+                raise PolicyFolderError(
+                    f"{path}: field {where + key!r}: unknown; expected one of {sorted(into)}"
+                )
+            if isinstance(into[key], dict):
+                merge(into[key], value, f"{where}{key}.")
+            else:
+                into[key] = value
+
+    merge(merged, overrides, "")
+    try:
+        return type(base).from_dict(merged)
+    except (TypeError, ValueError) as exc:
+        raise PolicyFolderError(f"{path}: {exc}") from None

@@ -120,10 +120,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="the actor does not see the torso IMU (gyro, projected gravity); the paper's actor",
     )
+    v.add_argument(
+        "--task-config",
+        type=Path,
+        default=None,
+        help='JSON overriding task fields, e.g. {"gait_period": null} (no gait clock: the paper\'s actor)',
+    )
     v.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--no-progress", action="store_true", help="no progress bar")
     v.set_defaults(run=_train_velocity)
+
+    d = sub.add_parser(
+        "distill",
+        help="a student on onboard signals from a teacher's dataset: behaviour cloning, then DAgger",
+    )
+    d.add_argument(
+        "--dataset", type=Path, required=True, help="dataset of `handroid distill collect` (OUT/dataset)"
+    )
+    d.add_argument(
+        "--student",
+        type=Path,
+        default=None,
+        help="StudentConfig JSON (what it sees, size, epochs); default built in",
+    )
+    d.add_argument("--out", type=Path, required=True, help="new folder: the student, bc/, dagger/, curve")
+    d.add_argument("--dagger-rounds", type=int, default=0, help="DAgger rounds after behaviour cloning")
+    d.add_argument("--dagger-episodes", type=int, default=20, help="student-driven episodes per round")
+    d.add_argument("--dagger-seconds", type=float, default=20.0, help="length of each of those episodes (s)")
+    d.add_argument(
+        "--teacher", type=Path, default=None, help="teacher folder (default: the one the dataset names)"
+    )
+    d.add_argument("--seed", type=int, default=0)
+    d.set_defaults(run=_train_distill)
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -170,8 +199,7 @@ def _train_track(args: argparse.Namespace) -> int:
     import dataclasses
 
     from envs.tracking_task import TrackingConfig
-    from policies.rl_training import TrainSettings
-    from policies.tracking.policy import task_overrides
+    from policies.rl_training import TrainSettings, task_overrides
     from policies.tracking.training import saved_task, train
 
     _check_sizes(args)
@@ -200,9 +228,27 @@ def _check_sizes(args: argparse.Namespace) -> None:
             raise HandroidError(f"{flag}: expected an integer >= 1, got {value}")
 
 
+def _train_distill(args: argparse.Namespace) -> int:
+    from handroid_data.errors import HandroidError
+    from policies.distill.student import StudentConfig
+    from policies.distill.training import DaggerSettings, train_distill
+
+    if args.dagger_rounds < 0:
+        raise HandroidError(f"--dagger-rounds: expected an integer >= 0, got {args.dagger_rounds}")
+    if args.dagger_episodes < 1:
+        raise HandroidError(f"--dagger-episodes: expected an integer >= 1, got {args.dagger_episodes}")
+    if not args.dagger_seconds > 0:
+        raise HandroidError(f"--dagger-seconds: expected a positive number, got {args.dagger_seconds}")
+    cfg = StudentConfig() if args.student is None else StudentConfig.from_file(args.student)
+    dagger = DaggerSettings(args.dagger_rounds, args.dagger_episodes, args.dagger_seconds, args.seed)
+    student = train_distill(args.dataset, cfg, args.out, dagger, args.teacher, args.seed)
+    print(f"student in {args.out} ({student.record['wall_seconds']:.0f} s)")
+    return 0
+
+
 def _train_velocity(args: argparse.Namespace) -> int:
     from envs.velocity_task import VelocityConfig
-    from policies.rl_training import TrainSettings
+    from policies.rl_training import TrainSettings, task_overrides
     from policies.velocity.training import saved_task, train
 
     _check_sizes(args)
@@ -210,6 +256,8 @@ def _train_velocity(args: argparse.Namespace) -> int:
         task = saved_task(args.out)
     else:
         task = VelocityConfig(actor_imu=not args.no_actor_imu)
+    if args.task_config is not None:
+        task = task_overrides(args.task_config, task)
     settings = TrainSettings(num_envs=args.envs, iterations=args.iterations, seed=args.seed, task=task)
     summary = train(args.out, settings, resume=args.resume, progress=not args.no_progress)
     print(summary.line())

@@ -58,7 +58,7 @@ def _untrained_velocity_policy(out: Path) -> Path:
 
     task = VelocityConfig()
     obs = actor_observation(task, np.zeros((1, 3)), np.zeros((1, 27)), np.zeros((1, 27)), np.zeros((1, 9)),
-                            np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]))  # fmt: skip
+                            np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]), np.zeros(1))  # fmt: skip
     ppo = PPOSettings()
     actor_class, cfg = resolve_class(ppo.runner_config()["actor"])
     dummy = TensorDict({"policy": torch.zeros(1, obs.shape[1])}, batch_size=[1])

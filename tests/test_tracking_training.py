@@ -204,13 +204,14 @@ def test_controller_reaches_the_end_of_the_reference(trained):
 
 
 def test_task_config_file_overrides_named_fields(tmp_path):
-    from policies.tracking.policy import task_overrides
+    from envs.tracking_task import TrackingConfig
+    from policies.rl_training import task_overrides
 
     good = tmp_path / "task.json"
     good.write_text(
         json.dumps({"rewards": {"body_pos": [1.0, 0.01]}, "randomization": {"push_velocity": 0.0}})
     )
-    task = task_overrides(good)
+    task = task_overrides(good, TrackingConfig())
     assert task.rewards.body_pos == (1.0, 0.01) and task.randomization.push_velocity == 0.0
     assert task.rewards.body_ori == (1.0, 0.15)  # the rest stays the paper's
     bad = tmp_path / "bad.json"
@@ -218,4 +219,4 @@ def test_task_config_file_overrides_named_fields(tmp_path):
     with pytest.raises(
         PolicyFolderError, match=r"bad.json: field 'rewards.bodypos': unknown; expected one of"
     ):
-        task_overrides(bad)
+        task_overrides(bad, TrackingConfig())

@@ -21,10 +21,12 @@ from envs.velocity_task import (
     VelocityConfig,
     VelocityConfigError,
     VelocityRewards,
+    gait_phase,
     heading_velocity,
     joint_targets,
     reward_terms,
     sample_commands,
+    stance_schedule,
     tilt,
 )
 
@@ -47,7 +49,7 @@ def _feet(**changes) -> FeetState:
     return FeetState(**{**base, **changes})
 
 
-def _terms(**changes) -> dict[str, np.ndarray]:
+def _terms(rewards: VelocityRewards | None = None, **changes) -> dict[str, np.ndarray]:
     args = dict(
         command=np.zeros((N, 3)),
         velocity=np.zeros((N, 3)),
@@ -64,7 +66,7 @@ def _terms(**changes) -> dict[str, np.ndarray]:
         self_contact=np.zeros(N),
     )
     args.update(changes)
-    return reward_terms(VelocityRewards(), **args)
+    return reward_terms(rewards or VelocityRewards(), **args)
 
 
 def test_commands_cover_the_ranges_and_stand_still_as_often_as_asked() -> None:
@@ -108,12 +110,42 @@ def test_air_time_rewards_steps_longer_than_the_target_only_when_moving() -> Non
     landed = np.tile([0.25, 0.0], (N, 1))
     moving = np.tile([0.2, 0.0, 0.0], (N, 1))
     got = _terms(command=moving, touchdown=touchdown, landed_air_time=landed)["air_time"]
-    np.testing.assert_allclose(got, 2.0 * (0.25 - 0.15))
+    np.testing.assert_allclose(got, 2.0 * (0.25 - 0.1))
     np.testing.assert_allclose(_terms(touchdown=touchdown, landed_air_time=landed)["air_time"], 0.0)
     # A swinging foot at 2.5 cm instead of 1.5 cm, moving at 0.2 m/s.
     swing = _feet(contact=np.tile([False, True], (N, 1)), height=np.tile([0.025, 0.0], (N, 1)))
     swing.speed[:, 0] = 0.2
     np.testing.assert_allclose(_terms(feet=swing)["clearance"], -50.0 * 0.01**2 * 0.2)
+
+
+def test_gait_clock_schedules_alternating_swings_and_scores_contacts() -> None:
+    cfg = VelocityConfig(gait_period=0.6, swing_fraction=0.35, control_hz=50.0)
+    steps = np.arange(30)  # one 0.6 s cycle
+    phase = gait_phase(cfg, steps)
+    np.testing.assert_allclose(phase, steps / 30.0)
+    assert gait_phase(cfg, np.array([30]))[0] == 0.0
+    stance = stance_schedule(cfg, phase, np.ones(30, bool))
+    # The left foot swings for 35 % of the cycle around phase 0.25, the right around 0.75.
+    assert (~stance[:, 0]).sum() == 10 and (~stance[:, 1]).sum() == 10  # phases 0.1 .. 0.4
+    assert not stance[7, 0] and stance[7, 1] and stance[22, 0] and not stance[22, 1]
+    assert stance[0].all() and stance[15].all()  # double support between the swings
+    assert stance_schedule(cfg, phase, np.zeros(30, bool)).all()  # standing: both feet down
+    # The contact term: +1 per foot that agrees, -0.3 per foot that does not, averaged.
+    want = np.tile([False, True], (N, 1))
+    progress = np.tile([0.5, -1.0], (N, 1))  # the left foot half-way through its swing
+    both_down = _terms(progress=progress)["gait_contact"]
+    np.testing.assert_allclose(both_down, 0.5 * (1.0 - 0.3))
+    following = _terms(progress=progress, feet=_feet(contact=want.copy()))["gait_contact"]
+    np.testing.assert_allclose(following, 1.0)
+    # Swing height: at mid-swing the target is the full 1.5 cm; a foot 1 cm up is 5 mm short.
+    lifted = _feet(contact=want.copy(), height=np.tile([0.01, 0.0], (N, 1)))
+    got = _terms(VelocityRewards(swing_height_track=(2.0, 0.01)), feet=lifted, progress=progress)[
+        "swing_height_track"
+    ]
+    np.testing.assert_allclose(got, 2.0 * math.exp(-(0.005**2) / 0.01**2))
+    assert "gait_contact" not in _terms()
+    with pytest.raises(VelocityConfigError, match="swing_fraction: expected 0 < value < 0.5"):
+        VelocityConfig(swing_fraction=0.6)
 
 
 def test_tilt_and_heading_frame() -> None:
@@ -141,9 +173,10 @@ def test_env_contract_tilt_termination_and_time_out() -> None:
     cfg = VelocityConfig(randomization=Randomization.none(), episode_s=0.1)
     env = VelocityEnv(3, cfg, seed=1, nthread=1)
     obs = env.get_observations()
-    assert obs["policy"].shape == (3, 3 + 25 + 25 + 9 + 6) and obs["critic"].shape == (3, 68 + 17)
-    no_imu = VelocityEnv(2, replace(cfg, actor_imu=False), seed=1, nthread=1)
-    assert no_imu.get_observations()["policy"].shape == (2, 62)
+    assert obs["policy"].shape == (3, 3 + 25 + 25 + 9 + 6 + 2) and obs["critic"].shape == (3, 70 + 17)
+    np.testing.assert_allclose(obs["policy"][:, -2:], [[0.0, 1.0]] * 3)  # the clock at phase 0
+    paper = VelocityEnv(2, replace(cfg, actor_imu=False, gait_period=None), seed=1, nthread=1)
+    assert paper.get_observations()["policy"].shape == (2, 62)
     # Standing still at the default pose: no failure until the 5-step episode times out.
     for k in range(5):
         _, reward, done, extras = env.step(torch.zeros(3, 9))

@@ -61,13 +61,15 @@ class EpisodeResult:
         return d
 
 
-def open_recording(path: Path, task: str, source: str = "policy", seed: int | None = None):
+def open_recording(
+    path: Path, task: str, source: str = "policy", seed: int | None = None, overwrite: bool = True
+):
     """An ``EpisodeWriter`` for a humanoid rollout (``run_episode(..., writer=...)``)."""
     from handroid_data.episode_metadata import EpisodeMetadata
     from handroid_data.episode_writer import EpisodeWriter
 
     meta = EpisodeMetadata(embodiment="humanoid", task=task, object=None, source=source, seed=seed)
-    return EpisodeWriter(path, meta, overwrite=True)
+    return EpisodeWriter(path, meta, overwrite=overwrite)
 
 
 def _anchor_frame(pos: np.ndarray, quat: np.ndarray, anchor: int) -> np.ndarray:

@@ -31,41 +31,6 @@ from policies.rl_training import CONFIG_FILE, POLICY_FILE, PolicyFolderError, lo
 from policies.tracking.training import REFERENCE_FILE, saved_task
 
 
-def task_overrides(path: Path, base: TrackingConfig | None = None) -> TrackingConfig:
-    """``base`` (default: the paper's task) with the fields a JSON file sets, e.g.
-    ``{"rewards": {"body_pos": [1.0, 0.01]}, "randomization": {"push_velocity": 0.0}}``;
-    unknown keys are named with the file."""
-    from dataclasses import asdict
-
-    path = Path(path)
-    try:
-        overrides = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise PolicyFolderError(f"{path}: no such task configuration file") from None
-    except json.JSONDecodeError as exc:
-        raise PolicyFolderError(f"{path}: not JSON ({exc})") from None
-    merged = asdict(base or TrackingConfig())
-
-    def merge(into: dict, new: dict, where: str) -> None:
-        if not isinstance(new, dict):
-            raise PolicyFolderError(f"{path}: {where or 'top level'}: expected an object, found {new!r}")
-        for key, value in new.items():
-            if key not in into:
-                raise PolicyFolderError(
-                    f"{path}: field {where + key!r}: unknown; expected one of {sorted(into)}"
-                )
-            if isinstance(into[key], dict):
-                merge(into[key], value, f"{where}{key}.")
-            else:
-                into[key] = value
-
-    merge(merged, overrides, "")
-    try:
-        return TrackingConfig.from_dict(merged)
-    except (TypeError, ValueError) as exc:
-        raise PolicyFolderError(f"{path}: {exc}") from None
-
-
 @dataclass
 class TrackingPolicy:
     """The actor (observation (1, D) float32 -> action (1, A), one per controlled joint: the

@@ -22,16 +22,21 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
 from envs.humanoid_batch import FEET, training_model
 from envs.randomization import Randomization, randomize
+from envs.robot import RobotState
 from envs.sim_robot import SimRobot
-from envs.velocity_task import heading_velocity
+from envs.tracking_task import CONTROLLED
+from envs.velocity_task import DEFAULT_POSE, VelocityConfig, heading_velocity
+from handroid_data.episode_sink import EpisodeSink
 from handroid_data.reference_motion import robot_root_joint
 from handroid_data.rotations import quat_apply
 from policies.gait.playback import FALL_HEIGHT, FALL_TILT
@@ -55,26 +60,65 @@ class EpisodeTrace:
     contact: np.ndarray
     foot_speed: np.ndarray
     fell_at: float | None
+    command: np.ndarray | None = None
+    """(K, 3) the command in force per period."""
+
+
+class Controller(Protocol):
+    """What drives the humanoid here: a teacher (:class:`VelocityController`) or a student
+    (:class:`policies.distill.student.StudentController`)."""
+
+    command: np.ndarray
+
+    def reset(self, state: RobotState | None = None) -> None: ...
+
+    def targets(self, state: RobotState) -> np.ndarray: ...
+
+
+def load_controller(folder: Path) -> tuple[Controller, VelocityConfig]:
+    """The controller of a velocity policy or of a student distilled from one, and the task."""
+    from policies.distill.student import Student, StudentController, is_student_folder
+
+    if is_student_folder(folder):
+        student = Student.load(folder)
+        return StudentController(student), student.task
+    policy = VelocityPolicy.load(folder)
+    return VelocityController(policy), policy.task
 
 
 def run_episode(
-    policy: VelocityPolicy,
-    command: np.ndarray,
+    controller: Controller,
+    commands: Sequence[tuple[float, np.ndarray]],
     seconds: float,
     rng: np.random.Generator,
     randomization: Randomization | None,
     pushes: bool = False,
-    writer=None,
+    writer: EpisodeSink | None = None,
+    control_hz: float = 50.0,
+    teacher: VelocityController | None = None,
 ) -> EpisodeTrace:
-    """Follow ``command`` (vx, vy, yaw rate) for ``seconds`` on a fresh humanoid ``SimRobot``."""
+    """Drive a fresh humanoid ``SimRobot`` with ``controller`` for ``seconds``.
+
+    Args:
+        controller: the driver.
+        commands: ``(from_s, command)`` pairs in time order, the first from 0: vx, vy (m/s),
+            yaw rate (rad/s) in force from ``from_s``.
+        seconds: the episode's length (it ends earlier at a fall).
+        rng: draws the physics and the pushes.
+        randomization: the physics' ranges (``None``: nominal, no pushes).
+        pushes: kick the torso as in training.
+        writer: logs, per tick at the state's time, the joint states, the IMUs, the command in
+            force, the targets sent for that state and (with ``teacher`` or when the driver is
+            a teacher) the teacher's targets for it; then the end event.
+        control_hz: the control rate, 1/s.
+        teacher: labels the states the driver visits (DAgger): it sees what was sent before.
+    """
     model = training_model()
-    robot = SimRobot("humanoid", control_hz=policy.task.control_hz, model=model)
+    robot = SimRobot("humanoid", control_hz=control_hz, model=model)
     robot.reset()
     if randomization is not None:
         randomize(robot, rng, randomization)
     d = robot.data
-    controller = VelocityController(policy)
-    controller.command = np.asarray(command, float)
     torso = int(model.jnt_bodyid[robot_root_joint(model)])
     feet = [model.body(f).id for f in FEET]
     contact_adr = [model.sensor(n).adr[0] for n in ("left_foot", "right_foot")]
@@ -83,25 +127,36 @@ def run_episode(
     next_push = rng.uniform(*randomization.push_interval) if push else math.inf
     root_v = model.jnt_dofadr[robot_root_joint(model)]
     state = robot.read_state()
+    controller.reset(state)
+    labels = teacher is not None or isinstance(controller, VelocityController)
+    if teacher is not None:
+        teacher.reset(state)
     start_z = float(d.xpos[torso, 2])
     rows: list[tuple] = []
     fell_at = None
     vel6 = np.zeros(6)
-    dt = 1.0 / policy.task.control_hz
+    dt = 1.0 / control_hz
+    schedule = list(commands)
     for k in range(int(round(seconds / dt))):
         t = (k + 1) * dt
+        while len(schedule) > 1 and schedule[1][0] <= k * dt + 1e-9:
+            schedule.pop(0)
+        command = np.asarray(schedule[0][1], float)
         if t >= next_push:
             v = randomization.push_velocity
             d.qvel[root_v : root_v + 2] += rng.uniform(-v, v, size=2)
             next_push += rng.uniform(*randomization.push_interval)
+        controller.command = command
         targets = controller.targets(state)
+        if writer is not None:
+            log_tick(writer, state, command, targets)
+            if labels:
+                label = targets if teacher is None else teacher_label(teacher, state, command)
+                writer.log_teacher_joint_commands(state.time, label)
+        if teacher is not None:
+            teacher.action[:] = sent_action(teacher.policy.task, targets)
         robot.command(targets)
         state = robot.step()
-        if writer is not None:
-            writer.log_joint_commands(state.time, targets)
-            writer.log_joint_states(state.time, state.position, state.velocity, state.effort)
-            for name, imu in state.imu.items():
-                writer.log_imu(name, state.time, imu.quat, imu.angular_velocity, imu.linear_acceleration)
         quat = d.xquat[torso][None]
         com = heading_velocity(quat, d.sensordata[com_adr : com_adr + 3][None])[0]
         imu = state.imu["torso"]
@@ -110,13 +165,13 @@ def run_episode(
         for b in feet:
             mujoco.mj_objectVelocity(model, d, mujoco.mjtObj.mjOBJ_BODY, b, vel6, 0)
             speeds.append(math.hypot(vel6[3], vel6[4]))
-        rows.append((t, com, yaw_rate, [d.sensordata[a] > 0 for a in contact_adr], speeds))
+        rows.append((t, com, yaw_rate, [d.sensordata[a] > 0 for a in contact_adr], speeds, command))
         tilt = math.acos(min(1.0, max(-1.0, float(d.xmat[torso].reshape(3, 3)[2, 2]))))
         if tilt > FALL_TILT or d.xpos[torso, 2] < FALL_HEIGHT * start_z:
             fell_at = t
             break
     if writer is not None:
-        writer.log_event(state.time, "success", success=fell_at is None)
+        writer.log_event(state.time, "end", success=fell_at is None)
     return EpisodeTrace(
         times=np.array([r[0] for r in rows]),
         velocity=np.array([r[1] for r in rows]),
@@ -124,7 +179,28 @@ def run_episode(
         contact=np.array([r[3] for r in rows], bool),
         foot_speed=np.array([r[4] for r in rows]),
         fell_at=fell_at,
+        command=np.array([r[5] for r in rows]),
     )
+
+
+def log_tick(writer: EpisodeSink, state: RobotState, command: np.ndarray, targets: np.ndarray) -> None:
+    """One tick at the state's time: joint states, IMUs, the command in force, the targets sent."""
+    writer.log_joint_states(state.time, state.position, state.velocity, state.effort)
+    for name, imu in state.imu.items():
+        writer.log_imu(name, state.time, imu.quat, imu.angular_velocity, imu.linear_acceleration)
+    writer.log_velocity_command(state.time, command)
+    writer.log_joint_commands(state.time, targets)
+
+
+def sent_action(task: VelocityConfig, targets: np.ndarray) -> np.ndarray:
+    """The action (9,) in the policy's units that the 27 ``targets`` sent amount to."""
+    return (np.asarray(targets)[CONTROLLED] - DEFAULT_POSE[CONTROLLED]) / task.action_scale
+
+
+def teacher_label(teacher: VelocityController, state: RobotState, command: np.ndarray) -> np.ndarray:
+    """The teacher's targets (27,) for ``state`` under ``command`` (its clock advances a tick)."""
+    teacher.command = command
+    return teacher.targets(state)
 
 
 def _windowed(x: np.ndarray, n: int) -> np.ndarray:
@@ -200,11 +276,11 @@ def evaluate_velocity(
     from policies.tracking.evaluate import open_recording
     from policies.velocity.plot import plot_velocities
 
-    policy = VelocityPolicy.load(policy_dir)
-    r = randomization if randomization is not None else policy.task.randomization
+    controller, task = load_controller(Path(policy_dir))
+    r = randomization if randomization is not None else task.randomization
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    dt = 1.0 / policy.task.control_hz
+    dt = 1.0 / task.control_hz
     rows, traces = [], []
     for c, command in enumerate(commands):
         per = []
@@ -215,7 +291,9 @@ def evaluate_velocity(
                 name = f"velocity_c{c}_{i:03d}.mcap"
                 writer = open_recording(out / name, f"walk at {command.tolist()}", seed=seed)
             try:
-                trace = run_episode(policy, command, seconds, rng, r, pushes, writer)
+                trace = run_episode(
+                    controller, [(0.0, command)], seconds, rng, r, pushes, writer, task.control_hz
+                )
             finally:
                 if writer is not None:
                     writer.close()

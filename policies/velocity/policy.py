@@ -61,9 +61,11 @@ class VelocityController:
         self.policy = policy
         self.command = np.zeros(3)
         self.action = np.zeros((1, 9))
+        self.step = 0
 
     def reset(self, state: RobotState | None = None) -> None:
         self.action[:] = 0.0
+        self.step = 0
 
     def targets(self, state: RobotState) -> np.ndarray:
         imu = state.imu["torso"]
@@ -75,6 +77,8 @@ class VelocityController:
             self.action,
             imu.angular_velocity[None],
             imu.quat[None],
+            np.array([self.step]),
         )
+        self.step += 1
         self.action = self.policy(obs)
         return joint_targets(self.policy.task, self.action)[0]
