@@ -90,7 +90,8 @@ def fit(
     seed: int,
 ) -> list[dict]:
     """Train ``net`` ``epochs`` passes on the frames of all but the held-out last episodes;
-    return per epoch the mean training and validation loss (normalised MSE)."""
+    return the training and validation loss (normalised MSE) before (``before: True``) and
+    after each epoch (the training loss there: the mean over the epoch's batches)."""
     episodes = torch.unique(episode)
     held = (
         episodes[-max(1, int(round(VALIDATION_FRACTION * len(episodes)))) :]
@@ -102,7 +103,20 @@ def fit(
     target = (yt - net.out_mean) / net.out_std
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate)
     gen = torch.Generator().manual_seed(seed)
-    rows = []
+
+    def losses(train_loss: float | None = None) -> dict:
+        with torch.no_grad():
+            if train_loss is None:
+                train_loss = float(torch.nn.functional.mse_loss(net.normalized(xt), target))
+            row = {"train_loss": train_loss}
+            if len(xv):
+                row["validation_loss"] = float(
+                    torch.nn.functional.mse_loss(net.normalized(xv), (yv - net.out_mean) / net.out_std)
+                )
+        return row
+
+    net.eval()
+    rows = [{"before": True, **losses()}]
     for _ in range(epochs):
         net.train()
         order = torch.randperm(len(xt), generator=gen)
@@ -115,13 +129,7 @@ def fit(
             opt.step()
             total += loss.item() * len(idx)
         net.eval()
-        row = {"train_loss": total / max(len(xt), 1)}
-        if len(xv):
-            with torch.no_grad():
-                row["validation_loss"] = float(
-                    torch.nn.functional.mse_loss(net.normalized(xv), (yv - net.out_mean) / net.out_std)
-                )
-        rows.append(row)
+        rows.append(losses(total / max(len(xt), 1)))
     return rows
 
 
