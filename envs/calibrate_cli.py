@@ -103,6 +103,9 @@ def calibrate(
 
 
 def _run(args: argparse.Namespace) -> int:
+    from handroid_data.errors import check_output
+
+    check_output(args.out, "--out")  # before the walk-through: its result is written there at the end
     calibration = calibrate(args.port, args.baud, args.pose, args.signs)
     path = calibration.save(args.out)
     print(f"wrote {path}")

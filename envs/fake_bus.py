@@ -57,6 +57,25 @@ from handroid_data.spec import SPEC
 BAUD_FLAGS = {b: getattr(termios, f"B{b}") for b in dm.BAUD_CODES if hasattr(termios, f"B{b}")}
 
 
+COMMAND_ARGS = {
+    "silent": 1,
+    "answer": 1,
+    "crc": 1,
+    "heat": 2,
+    "temperature": 2,
+    "latency": 1,
+    "clear": 0,
+    "model": 2,
+    "nudge": 2,
+    "status": 0,
+}
+"""The console commands and how many arguments each takes (module docstring; and ``quit``)."""
+COMMAND_USAGE = (
+    "silent IDS, answer IDS, crc RATE (0..1), heat ID DEGC_PER_S, temperature ID DEGC, latency SECONDS, "
+    "clear, model ID NUMBER, nudge ID AMOUNT, status, quit"
+)
+
+
 class FakeBusError(HandroidError):
     """Raised for a bad console command or fault specification (names what was expected)."""
 
@@ -250,6 +269,30 @@ class FakeBus:
             raise FakeBusError(f"servo IDs: {unknown} not on this bus ({where})")
         return ids
 
+    def check_command(self, line: str) -> None:
+        """Raise :class:`FakeBusError` unless ``line`` is a console command :meth:`command` runs
+        (its name, arguments, numbers and IDs); changes nothing."""
+        words = line.split()
+        if not words or words[0] == "quit":
+            return
+        cmd, args = words[0], words[1:]
+        if cmd not in COMMAND_ARGS or len(args) != COMMAND_ARGS[cmd]:
+            raise FakeBusError(f"console: {line.strip()!r}: expected one of {COMMAND_USAGE}")
+        try:
+            if cmd in ("silent", "answer"):
+                self._ids(args[0])
+            elif len(args) == 2:  # heat, temperature, model, nudge: ID and a number
+                self._ids(args[0], True)
+                int(args[1]) if cmd == "model" else float(args[1])
+            elif args:  # crc, latency
+                number = float(args[0])
+                if (cmd == "crc" and not 0.0 <= number <= 1.0) or (cmd == "latency" and number < 0.0):
+                    raise FakeBusError(f"console: {line.strip()!r}: expected one of {COMMAND_USAGE}")
+        except ValueError as exc:
+            if isinstance(exc, FakeBusError):
+                raise
+            raise FakeBusError(f"console: {line.strip()!r}: bad number ({exc})") from None
+
     def command(self, line: str) -> str:
         """Run one console command (module docstring); returns the reply line."""
         words = line.split()
@@ -281,11 +324,7 @@ class FakeBus:
             elif cmd == "status" and not args:
                 return json.dumps(self.status())
             else:
-                raise FakeBusError(
-                    f"console: {line.strip()!r}: expected one of silent IDS, answer IDS, crc RATE (0..1), "
-                    "heat ID DEGC_PER_S, temperature ID DEGC, latency SECONDS, clear, model ID NUMBER, "
-                    "nudge ID AMOUNT, status, quit"
-                )
+                raise FakeBusError(f"console: {line.strip()!r}: expected one of {COMMAND_USAGE}")
         except ValueError as exc:
             if isinstance(exc, FakeBusError):
                 raise
@@ -321,6 +360,17 @@ class FakeBus:
         seconds: float | None = None,
     ) -> None:
         """Open the pty, print ``fake-bus: ... on PATH``, serve until ``quit``, EOF or ``seconds``."""
+        for at, line in schedule:
+            try:
+                self.check_command(line)
+            except FakeBusError as exc:
+                raise FakeBusError(f"schedule: {at:g}:{line}: {exc}") from None
+        if link:
+            folder = os.path.dirname(os.path.abspath(link))
+            if os.path.lexists(link) and not os.path.islink(link):
+                raise FakeBusError(f"link: {link}: exists and is not a symlink; expected a new path")
+            if not os.path.isdir(folder):
+                raise FakeBusError(f"link: {link}: {folder} is not a folder; expected the link's folder")
         master, slave = os.openpty()
         tty.setraw(slave)
         path = os.ttyname(slave)

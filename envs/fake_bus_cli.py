@@ -56,11 +56,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     import sys
 
-    from envs.fake_bus import FakeBus
+    from envs.fake_bus import FakeBus, FakeBusError
     from envs.fake_bus_physics import Mounting
 
+    if args.seconds is not None and not args.seconds > 0:
+        raise FakeBusError(f"--seconds: expected a positive duration (s), got {args.seconds}")
     mounting = Mounting.assembled(args.assembled) if args.assembled is not None else None
     bus = FakeBus(args.scene, args.baud, mounting, seed=args.seed)
+    for at, command in args.fault:
+        try:
+            bus.check_command(command)
+        except FakeBusError as exc:
+            raise FakeBusError(f"--fault {at:g}:{command}: {exc}") from None
     console = sys.stdin if sys.stdin is not None and not sys.stdin.closed else None
     try:
         bus.serve(console=console, link=args.link, schedule=args.fault, seconds=args.seconds)

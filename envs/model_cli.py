@@ -58,7 +58,7 @@ def _check(args: argparse.Namespace) -> int:
     names = args.only or list(CHECKS)
     unknown = [n for n in names if n not in CHECKS]
     if unknown:
-        print(f"unknown check(s) {unknown}; expected some of {list(CHECKS)}", file=sys.stderr)
+        print(f"--only: unknown check(s) {unknown}; expected some of {list(CHECKS)}", file=sys.stderr)
         return 2
     results = []
     start = time.perf_counter()

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from envs.scenes import SCENE_EMBODIMENT, SCENES
+from handroid_data.errors import HandroidError, check_output
 from handroid_data.spec import SPEC
 
 
@@ -88,9 +89,11 @@ class RolloutSummary:
 
 
 def rollout(scene: str, seconds: float, rate_hz: float = 50.0, writer=None) -> RolloutSummary:
-    """Run the scripted motion of ``scene``; log every tick to ``writer`` (an EpisodeWriter) if given."""
+    """Run the scripted motion of ``scene`` for ``seconds`` (s) at ``rate_hz`` (Hz); log every
+    tick to ``writer`` (an EpisodeWriter) if given."""
     from envs.sim_robot import SimRobot
 
+    _check_duration(seconds, rate_hz)
     robot = SimRobot(scene, control_hz=rate_hz)
     arm = _ArmCircle(robot) if robot.has_arm else None
     torso = robot.model.body("handroid_torso").id
@@ -123,12 +126,24 @@ def rollout(scene: str, seconds: float, rate_hz: float = 50.0, writer=None) -> R
     )
 
 
+def _check_duration(seconds: float, rate_hz: float, flags: tuple[str, str] = ("seconds", "rate_hz")) -> None:
+    """A rollout needs a positive rate and at least one control period."""
+    if not np.isfinite(rate_hz) or rate_hz <= 0:
+        raise HandroidError(f"{flags[1]}: expected a positive control rate (Hz), got {rate_hz}")
+    if not np.isfinite(seconds) or seconds * rate_hz < 1:
+        period = 1 / rate_hz
+        raise HandroidError(f"{flags[0]}: expected at least one control period ({period:g} s), got {seconds}")
+
+
 def _run(args: argparse.Namespace) -> int:
+    _check_duration(args.seconds, args.rate, ("--seconds", "--rate"))
     if args.out is None:
         print(rollout(args.scene, args.seconds, args.rate).line())
         return 0
     from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
 
+    check_output(args.out, "--out", new=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     meta = EpisodeMetadata(
         embodiment=SCENE_EMBODIMENT[args.scene],
         task=f"scripted {args.scene} demo motion",

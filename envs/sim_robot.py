@@ -29,6 +29,8 @@ class SimRobot(Robot):
     def __init__(
         self, scene: str = "humanoid", control_hz: float = 50.0, model: mujoco.MjModel | None = None
     ):
+        if not np.isfinite(control_hz) or control_hz <= 0:
+            raise SpecError(f"control_hz: expected a positive control rate (Hz), got {control_hz}")
         self.scene = scene
         self.model = model if model is not None else load_model(scene)
         self.data = mujoco.MjData(self.model)

@@ -132,6 +132,13 @@ class TrackingConfig:
         return from_json_dict(cls, raw, nested)
 
     def __post_init__(self) -> None:
+        dt = self.physics_dt
+        if dt is not None and not (
+            isinstance(dt, int | float) and not isinstance(dt, bool) and 0 < dt < np.inf
+        ):
+            raise TrackingConfigError(
+                f"physics_dt: expected a positive physics step (s) or None, got {self.physics_dt!r}"
+            )
         if self.action_offset not in ("reference", "default"):
             raise TrackingConfigError(
                 "TrackingConfig: action_offset: expected 'reference' or 'default', "

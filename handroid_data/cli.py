@@ -65,8 +65,12 @@ def _options(parser: argparse.ArgumentParser) -> set[str]:
 def as_flag(message: str, options: set[str]) -> str:
     """A library error names its parameter first (``fps: expected ...``); on the command line
     the user typed the flag, so the message names that (``--fps: expected ...``) when the
-    subcommand has it."""
+    subcommand has it. A field of a configuration (``GraspPolicyConfig.n_obs: ...``) is named by
+    its flag the same way (``--n-obs: ...``)."""
     head, sep, rest = message.partition(": ")
+    owner, dot, field = head.rpartition(".")
+    if dot and owner.isidentifier() and field.isidentifier():
+        head = field
     flag = "--" + head.replace("_", "-")
     return f"{flag}{sep}{rest}" if sep and head.isidentifier() and flag in options else message
 

@@ -49,7 +49,13 @@ def _stage(title: str, argv: list[str]) -> bool:
 
 
 def _run(args: argparse.Namespace) -> int:
-    out = args.out or Path(tempfile.mkdtemp(prefix="handroid_demo_"))
+    from handroid_data.errors import check_output
+
+    out = (
+        check_output(args.out, "out", folder=True)
+        if args.out
+        else Path(tempfile.mkdtemp(prefix="handroid_demo_"))
+    )
     out.mkdir(parents=True, exist_ok=True)
     objects = ["--objects", QUICK_OBJECTS] if args.quick else []
     per_object, trials = ("2", "1") if args.quick else ("3", "2")

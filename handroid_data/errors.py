@@ -8,6 +8,8 @@ the input without reading the code.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 
@@ -33,3 +35,34 @@ def check_vector(
 
 class RecordingError(HandroidError):
     """Raised for a bad MCAP episode recording or a bad value handed to the recorder."""
+
+
+def check_output(
+    path, what: str, new: bool = False, folder: bool = False, error: type[HandroidError] = HandroidError
+) -> Path:
+    """``path`` as a :class:`~pathlib.Path` an output can be written to, checked before any work
+    is done (nothing is created), or ``error`` naming ``what`` (the parameter) and the path.
+
+    Args:
+        path: the output file or folder.
+        what: the parameter that names it (``out``: the CLI shows ``--out``).
+        new: the output must not exist yet (nothing recorded is replaced).
+        folder: the output is a folder (an existing file there is refused), else a file (an
+            existing folder there is refused).
+        error: the error type raised.
+    """
+    path = Path(path)
+    if path.exists():
+        if new:
+            raise error(f"{what}: {path}: already exists; expected a new path")
+        if folder and not path.is_dir():
+            raise error(f"{what}: {path}: is a file; expected a folder")
+        if not folder and path.is_dir():
+            raise error(f"{what}: {path}: is a folder; expected a file")
+        return path
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise error(f"{what}: {path}: {parent} is a file; expected a folder there")
+    return path

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
-from handroid_data.errors import RecordingError
+from handroid_data.errors import RecordingError, check_output
 from handroid_data.mcap_scan import LossReport, McapScan, scan_mcap
 from handroid_data.topics import RECOVERY_METADATA_NAME
 
@@ -57,6 +57,7 @@ class RecoveryResult:
 
 def write_scan(scan: McapScan, out: Path) -> None:
     """Write the readable content of ``scan`` to ``out`` as a complete MCAP file."""
+    out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
     tmp = Path(tmp_name)
     try:
@@ -103,14 +104,19 @@ def _recovery_note(scan: McapScan) -> dict[str, str]:
     }
 
 
-def recover(source: str | os.PathLike[str], output: str | os.PathLike[str]) -> RecoveryResult:
+def recover(
+    source: str | os.PathLike[str], output: str | os.PathLike[str], overwrite: bool = False
+) -> RecoveryResult:
     """Scan ``source`` and write what it holds to ``output`` (not when nothing is readable).
 
-    Raises :class:`RecordingError` when ``source`` is not MCAP or ``output`` is ``source``.
+    Raises :class:`RecordingError` when ``source`` is not MCAP, or ``output`` is ``source``, exists
+    already (unless ``overwrite``: nothing recorded is replaced by default) or cannot be a file (a
+    file where its folder should be).
     """
     src, out = Path(source), Path(output)
     if out.exists() and src.exists() and out.resolve() == src.resolve():
         raise RecordingError(f"{out}: output must differ from the input file {src}")
+    check_output(out, "output", new=not overwrite, error=RecordingError)
     scan = scan_mcap(src)
     kept: dict[str, int] = {}
     schema_ok = {cid for cid, c in scan.channels.items() if c.schema_id == 0 or c.schema_id in scan.schemas}

@@ -28,6 +28,8 @@ vector divided by the time between them: a world-frame angular velocity.
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -155,12 +157,16 @@ class ReferenceMotion:
     def load(cls, path: str | Path) -> ReferenceMotion:
         """Read and validate a motion; errors name the file, the field and expected vs found."""
         path = Path(path)
+        # not an .npz, or one cut short
+        unreadable = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
         try:
             npz = np.load(path, allow_pickle=False)
         except FileNotFoundError:
             raise ReferenceMotionError(f"{path}: no such reference motion file") from None
-        except (OSError, ValueError) as exc:
+        except unreadable as exc:
             raise ReferenceMotionError(f"{path}: not a reference motion .npz file ({exc})") from None
+        if not isinstance(npz, np.lib.npyio.NpzFile):
+            raise ReferenceMotionError(f"{path}: not a reference motion .npz file (a single .npy array)")
         with npz:
             missing = [k for k in FIELDS if k not in npz.files]
             if missing:
@@ -168,7 +174,10 @@ class ReferenceMotion:
                     f"{path}: missing field(s) {missing}; expected fields {list(FIELDS)}, "
                     f"found {sorted(npz.files)}"
                 )
-            raw = {k: npz[k] for k in FIELDS}
+            try:
+                raw = {k: npz[k] for k in FIELDS}
+            except unreadable as exc:
+                raise ReferenceMotionError(f"{path}: a damaged reference motion .npz file ({exc})") from None
         for key in ("fps", "anchor_body"):
             if raw[key].shape != ():
                 raise ReferenceMotionError(

@@ -29,13 +29,14 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 from envs.backends import add_backend_arguments
-from handroid_data.errors import HandroidError
+from handroid_data.errors import HandroidError, check_output
 
 EXIT_INFEASIBLE = 2
 
@@ -93,6 +94,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     play.set_defaults(run=_play)
 
 
+def _as_option(message: str, args: argparse.Namespace) -> str:
+    """``gait parameters: field 'com_height': ...`` as ``--com-height: ...`` (the flag typed)."""
+    match = re.match(r"^[\w ]+: field '(\w+)': (.*)$", message, re.DOTALL)
+    if match is None or not hasattr(args, match[1]):
+        return message
+    return f"--{match[1].replace('_', '-')}: {match[2]}"
+
+
 def _plan(args: argparse.Namespace) -> int:
     from envs.scenes import load_model
     from policies.gait.demands import servo_demands
@@ -102,13 +111,19 @@ def _plan(args: argparse.Namespace) -> int:
     from policies.gait.plot import plot_zmp
     from policies.gait.quality import FEASIBLE_RANGES, plan_report
 
-    params = GaitParameters(
-        timing=GaitTiming(cycle=args.cycle, ratio=args.ratio),
-        step_height=args.step_height,
-        com_height=args.com_height,
-        crouch=args.crouch,
-        fps=args.fps,
-    )
+    check_output(args.out, "--out")
+    if args.plot is not None:
+        check_output(args.plot, "--plot")
+    try:
+        params = GaitParameters(
+            timing=GaitTiming(cycle=args.cycle, ratio=args.ratio),
+            step_height=args.step_height,
+            com_height=args.com_height,
+            crouch=args.crouch,
+            fps=args.fps,
+        )
+    except HandroidError as exc:
+        raise HandroidError(_as_option(str(exc), args)) from None
     steps = footsteps_from_json(args.footsteps) if args.footsteps is not None else None
     model = load_model("humanoid")
     start = time.perf_counter()
@@ -154,6 +169,10 @@ def _play(args: argparse.Namespace) -> int:
     from handroid_data.reference_motion import ReferenceMotion
     from policies.gait.playback import play_open_loop
 
+    if args.record is not None:
+        check_output(args.record, "--record", new=True)  # a recording is never replaced
+    if args.json is not None:
+        check_output(args.json, "--json")
     reference = ReferenceMotion.load(args.reference)
     if args.backend != "sim":
         return _play_on_robot(args, reference)
@@ -281,6 +300,7 @@ def _policy_on_robot(args, reference, robot) -> dict:
 
 
 def _write_json(path: Path, payload: dict) -> None:
+    check_output(path, "--json")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     with os.fdopen(fd, "w") as f:

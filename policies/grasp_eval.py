@@ -17,7 +17,7 @@ import numpy as np
 
 from envs.objects import OBJECTS
 from handroid_data.atomic_file import atomic_output
-from handroid_data.errors import HandroidError
+from handroid_data.errors import HandroidError, check_output
 from policies.grasp_policy.deployment import PAPER_DEPLOYMENT, Deployment
 
 SCRIPTED = "scripted"
@@ -67,6 +67,15 @@ def evaluate(
     trained grasp-policy checkpoint folder, rolled out in ``Handroid/Grasp-v0`` as ``deployment``
     says (ensembling or receding horizon, DDIM steps, replanning interval).
     """
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise HandroidError(f"trials: expected an integer >= 1, got {trials!r}")
+    out = check_output(out, "out", folder=True)
+    if policy != SCRIPTED:
+        if not Path(policy).is_dir():
+            raise HandroidError(f"policy: expected 'scripted' or a trained checkpoint folder, got {policy!r}")
+        from policies.grasp_policy.model import GraspPolicyModel
+
+        GraspPolicyModel.load(Path(policy))  # a bad checkpoint is named before anything is written
     out.mkdir(parents=True, exist_ok=True)
     if policy == SCRIPTED:
         from recorders.grasp_demos import run_trials
@@ -83,8 +92,6 @@ def evaluate(
         counts = {k: (sum(tally[k]), len(tally[k])) for k in objects}
         name = SCRIPTED
     else:
-        if not Path(policy).is_dir():
-            raise HandroidError(f"policy: expected 'scripted' or a trained checkpoint folder, got {policy!r}")
         from policies.grasp_policy.rollout import evaluate_policy
 
         episodes = out / "episodes" if record else None

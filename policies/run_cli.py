@@ -42,8 +42,13 @@ def _run(args: argparse.Namespace) -> int:
     import torch
 
     from envs.backends import BackendError, robot_from_args
+    from handroid_data.errors import check_output
     from policies.deploy import load_policy, run_policy
 
+    if args.seconds is not None and not args.seconds > 0:
+        raise BackendError(f"--seconds: expected a positive duration (s), got {args.seconds}")
+    if args.record is not None:
+        check_output(args.record, "--record", new=True, error=BackendError)  # a recording is never replaced
     torch.set_num_threads(1)  # one robot, a small network: threads only contend
     loaded = load_policy(args.policy)
     if args.fast and args.backend != "sim":
@@ -108,7 +113,8 @@ def _run_grasp(args: argparse.Namespace, loaded) -> int:
         meta = EpisodeMetadata(
             embodiment="hand", task=f"grasp {key}", object=key, source="policy", seed=args.seed
         )
-        with EpisodeWriter(args.record, meta, overwrite=True) as writer:
+        args.record.parent.mkdir(parents=True, exist_ok=True)
+        with EpisodeWriter(args.record, meta) as writer:
             success, lift = rollout_policy(loaded.policy, key, "eval", args.seed, 0, seconds, writer)
         print(f"recorded {args.record}")
     print(

@@ -23,7 +23,7 @@ import numpy as np
 from envs.randomization import Randomization
 from envs.tracking_task import CONTROLLED
 from handroid_data.atomic_file import atomic_output
-from handroid_data.errors import HandroidError
+from handroid_data.errors import HandroidError, check_output
 from handroid_data.reference_motion import ReferenceMotion
 from handroid_data.spec import SPEC
 from policies.tracking.evaluate import EpisodeResult, open_recording, run_episode
@@ -58,11 +58,11 @@ def evaluate_tracking(
     docstring) and return the ``results.json`` payload. ``randomization`` defaults to the
     policy's training ranges."""
     if episodes < 1:
-        raise HandroidError(f"eval track: episodes: expected an integer >= 1, got {episodes}")
+        raise HandroidError(f"episodes: expected an integer >= 1, got {episodes}")
+    out = check_output(out, "out", folder=True)
     policy = TrackingPolicy.load(policy_dir)
     reference = ReferenceMotion.load(reference_path) if reference_path is not None else policy.motion
     r = randomization if randomization is not None else policy.task.randomization
-    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, list[EpisodeResult]] = {"policy": [], "open_loop": []}
     for i in range(episodes):

@@ -30,9 +30,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _collect(args: argparse.Namespace) -> int:
     from handroid_data.convert import convert
+    from handroid_data.errors import HandroidError, check_output
     from recorders.grasp_demos import run_trials
 
     keys = object_keys(args.objects)
+    if args.per_object < 1:
+        raise HandroidError(f"--per-object: expected an integer >= 1, got {args.per_object}")
+    check_output(args.out, "--out", folder=True)
+    check_output(args.out / "dataset", "--out", new=True)
     episodes = args.out / "episodes"
     episodes.mkdir(parents=True, exist_ok=True)
     jobs = [(k, "collect", args.seed, t, str(episodes)) for k in keys for t in range(args.per_object)]

@@ -14,7 +14,7 @@ import argparse
 import time
 from pathlib import Path
 
-from handroid_data.errors import HandroidError
+from handroid_data.errors import HandroidError, check_output
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,6 +64,8 @@ def _task(path: Path) -> str:
 def _edit(args: argparse.Namespace) -> int:
     from recorders.keyframe_editor import serve
 
+    if not 0 <= args.port <= 65535:
+        raise HandroidError(f"--port: expected a TCP port 0..65535, got {args.port}")
     serve(args.file, port=args.port, host=args.host, embodiment=args.embodiment)
     return 0
 
@@ -75,6 +77,8 @@ def _play(args: argparse.Namespace) -> int:
     motion = KeyframeMotion.load(args.file)
     if args.lead_in < 0 or args.hold < 0:
         raise HandroidError(f"--lead-in/--hold: expected seconds >= 0, got {args.lead_in} and {args.hold}")
+    if args.out is not None:
+        check_output(args.out, "--out", folder=True)
     hardware = {"port": args.port, "baud": args.baud, "calibration": args.calibration}
     if args.out is None:
         from recorders.keyframe_playback import make_robot, play
@@ -104,6 +108,9 @@ def _export(args: argparse.Namespace) -> int:
     motion = KeyframeMotion.load(args.file)
     if args.out.exists():
         raise HandroidError(f"{args.out}: already exists; expected a new output path")
+    check_output(args.out, "--out")
+    if args.fps is not None and args.fps < 1:
+        raise HandroidError(f"--fps: expected a positive integer, got {args.fps}")
     if args.to == "reference":
         ref = kp.export_reference(motion, args.out, root=args.root)
         print(

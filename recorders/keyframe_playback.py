@@ -308,11 +308,15 @@ def export_lerobot(motion: KeyframeMotion, out: str | os.PathLike[str], task: st
     out = Path(out)
     if out.exists():
         raise PlaybackError(f"{out}: already exists; expected a new dataset folder")
+    if fps is not None and (isinstance(fps, bool) or not isinstance(fps, int) or fps < 1):
+        raise PlaybackError(f"fps: expected a positive integer, got {fps!r}")
     tmp = Path(tempfile.mkdtemp(prefix=".keyframe-export-", dir=out.parent if out.parent.exists() else None))
     try:
         episode = tmp / "episode.mcap"
         export_mcap(motion, episode, task)
-        return convert([episode], out, fps=fps or max(1, round(motion.rate_hz)), progress=False)
+        return convert(
+            [episode], out, fps=fps if fps is not None else max(1, round(motion.rate_hz)), progress=False
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -46,10 +46,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _teleop(args: argparse.Namespace) -> int:
+    import math
+
     from envs.backends import robot_from_args
+    from handroid_data.errors import check_output
     from recorders.operator_frame import SourceError
     from recorders.operator_sources import open_source
 
+    if not math.isfinite(args.rate) or args.rate <= 0:
+        raise SourceError(f"--rate: expected a positive loop rate (Hz), got {args.rate}")
+    if args.seconds is not None and not args.seconds > 0:
+        raise SourceError(f"--seconds: expected a positive episode length (s), got {args.seconds}")
+    check_output(args.out, "--out", folder=True, error=SourceError)
     live = args.source.startswith("avp:")
     if live and args.fast:
         raise SourceError(f"--fast: a live source ({args.source}) runs in real time")

@@ -132,7 +132,7 @@ def test_cuts_at_50_offsets_inside_the_chunk_never_recover_less(
             assert len(kept) >= bar, f"cut at {cut}: {len(kept)} messages, the library's decoder gets {bar}"
             loss = scan_mcap(part).loss
             assert sum(loss.unverified.values()) == len(kept) and len(loss.damaged) == 1
-            result = recover(part, tmp_path / "out.mcap")
+            result = recover(part, tmp_path / "out.mcap", overwrite=True)
             assert result.status is (RecoveryStatus.SOME_LOST if kept else RecoveryStatus.NOTHING_READ)
             previous = len(kept)
             counts.append(len(kept))

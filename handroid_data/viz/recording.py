@@ -23,6 +23,7 @@ from pathlib import Path
 
 import rerun as rr
 
+from handroid_data.errors import check_output
 from handroid_data.metadata_defaults import MetadataDefaults
 from handroid_data.topic_map import TopicMap
 from handroid_data.viz import layout as lay
@@ -180,6 +181,16 @@ def save_rrd(
     return logged
 
 
+def _check_save(save: Path) -> None:
+    """``save`` may replace an ``.rrd`` (a view, made again from the recording), nothing else."""
+    if save.exists() and (save.is_dir() or save.suffix != ".rrd"):
+        raise VizError(
+            f"save: {save}: already exists and is not a Rerun recording (.rrd); expected a new path "
+            "or an .rrd to replace"
+        )
+    check_output(save, "save", error=VizError)
+
+
 def visualize(
     path: str | os.PathLike[str],
     episode: int | None = None,
@@ -194,6 +205,8 @@ def visualize(
     ``topic_map`` and ``defaults`` read MCAP recordings of other programs (``EpisodeReader``)."""
     if save is None and not spawn and serve_port is None:
         raise VizError("visualize: expected at least one output (save, spawn or serve_port)")
+    if save is not None:
+        _check_save(Path(save))
     viewer = check_viewer() if spawn else None
     sources = find_episodes(path, episode, topic_map, defaults)
     episodes = [(src, src.load()) for src in sources]

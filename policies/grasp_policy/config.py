@@ -111,10 +111,24 @@ class GraspPolicyConfig:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in ("n_obs", "horizon", "n_action", "state_dim", "action_dim", "n_points"):
+        for name in (
+            "n_obs",
+            "horizon",
+            "n_action",
+            "state_dim",
+            "action_dim",
+            "n_points",
+            "batch_size",
+            "steps",
+            "checkpoint_every",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise GraspConfigError(f"GraspPolicyConfig.{name}: expected an integer >= 1, got {value!r}")
+        if not (math.isfinite(self.lr) and self.lr > 0.0):
+            raise GraspConfigError(
+                f"GraspPolicyConfig.lr: expected a finite learning rate > 0, got {self.lr!r}"
+            )
         if self.encoder not in ("pointnet2", "pointnet"):
             raise GraspConfigError(
                 f"GraspPolicyConfig.encoder: expected 'pointnet2' or 'pointnet', got {self.encoder!r}"

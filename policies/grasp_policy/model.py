@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import nn
 
@@ -192,10 +193,36 @@ class GraspPolicyModel(nn.Module):
         for name in (CONFIG_FILE, WEIGHTS_FILE):
             if not (folder / name).is_file():
                 raise CheckpointError(f"{folder}: expected a grasp-policy checkpoint with {name}, not found")
-        cfg = GraspPolicyConfig.from_dict(json.loads((folder / CONFIG_FILE).read_text()))
+        cfg = GraspPolicyConfig.from_dict(read_config(folder))
         model = cls(cfg)
-        model.load_state_dict(load_file(str(folder / WEIGHTS_FILE)))
+        try:
+            model.load_state_dict(load_file(str(folder / WEIGHTS_FILE)))
+        except (SafetensorError, RuntimeError, OSError) as exc:  # not safetensors / another architecture
+            raise CheckpointError(
+                f"{folder / WEIGHTS_FILE}: expected the weights of the model {CONFIG_FILE} describes ({exc})"
+            ) from None
         return model.eval()
+
+
+def read_config(folder: Path) -> dict[str, Any]:
+    """The saved configuration of the checkpoint folder ``folder`` (its ``config.json``, as a dict
+    for :meth:`GraspPolicyConfig.from_dict`), or :class:`CheckpointError` naming the file."""
+    path = Path(folder) / CONFIG_FILE
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CheckpointError(
+            f"{folder}: expected a grasp-policy checkpoint with {CONFIG_FILE}, not found"
+        ) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CheckpointError(
+            f"{path}: expected a grasp-policy config (JSON object), unreadable ({exc})"
+        ) from None
+    if not isinstance(data, dict):
+        raise CheckpointError(
+            f"{path}: expected a grasp-policy config (JSON object), found {type(data).__name__}"
+        )
+    return data
 
 
 def _required(value: torch.Tensor | None, what: str, setting: str = "action_space 'flange'") -> torch.Tensor:

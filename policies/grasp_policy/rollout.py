@@ -112,6 +112,9 @@ def evaluate_policy(
         for key, _, success, lift in results:
             out[key].append((success, lift))
         return out
+    from policies.grasp_policy.model import GraspPolicyModel
+
+    GraspPolicyModel.load(Path(path))  # a bad checkpoint is named here, not as a broken worker pool
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, context, _init_worker, (str(path), deployment, seed)) as pool:
         for key, _, success, lift in pool.map(_run, jobs):

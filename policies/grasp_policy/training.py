@@ -29,14 +29,14 @@ import torch
 from torch.utils.data import DataLoader, SubsetRandomSampler
 
 from handroid_data.atomic_file import atomic_output
-from handroid_data.errors import HandroidError
+from handroid_data.errors import HandroidError, check_output
 from handroid_data.feature_keys import ACTION, EE_POSE, POINT_CLOUD, STATE
 from handroid_data.window_loader import WindowDataset, collate_windows
 from policies.grasp_policy.augment import random_turn, resample_cloud, turn_about_base
 from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, FLANGE_ACTION, FLANGE_STATE
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
-from policies.grasp_policy.model import CONFIG_FILE, GraspPolicyModel
+from policies.grasp_policy.model import CONFIG_FILE, CheckpointError, GraspPolicyModel, read_config
 from policies.grasp_policy.normalizer import widened_stats
 
 STATE_FILE = "training_state.pt"
@@ -193,11 +193,12 @@ def plot_loss(losses: list[float], path: Path, title: str) -> None:
 
 def finetune_config(init: Path, **overrides: Any) -> GraspPolicyConfig:
     """The config of the checkpoint folder ``init`` with training ``overrides`` (steps, lr, ...)."""
-    saved = (
-        json.loads((Path(init) / CONFIG_FILE).read_text()) if (Path(init) / CONFIG_FILE).is_file() else None
-    )
-    if saved is None:
+    if not (Path(init) / CONFIG_FILE).is_file():
         raise TrainingError(f"init: {init}: expected a grasp-policy checkpoint with {CONFIG_FILE}, not found")
+    try:
+        saved = read_config(init)
+    except CheckpointError as exc:
+        raise TrainingError(f"init: {exc}") from None
     saved.pop("extra", None)
     return GraspPolicyConfig.from_dict({**saved, **overrides})
 
@@ -467,6 +468,9 @@ def train(
     checkpoint folder to fine-tune: its weights and normaliser statistics are the start (``cfg``
     must have its architecture, see :func:`finetune_config`). :class:`GraspTrainer` does the
     work: build, :meth:`~GraspTrainer.load` with ``resume``, :meth:`~GraspTrainer.learn`."""
+    if max_seconds is not None and not max_seconds > 0:
+        raise TrainingError(f"max_seconds: expected a positive duration (s), got {max_seconds}")
+    check_output(out, "out", folder=True, error=TrainingError)
     trainer = GraspTrainer(cfg, dataset, out, init=init)
     if resume:
         trainer.load()

@@ -69,6 +69,7 @@ def open_recording(
     from handroid_data.episode_writer import EpisodeWriter
 
     meta = EpisodeMetadata(embodiment="humanoid", task=task, object=None, source=source, seed=seed)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     return EpisodeWriter(path, meta, overwrite=overwrite)
 
 

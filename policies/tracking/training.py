@@ -12,6 +12,7 @@ from pathlib import Path
 
 from envs.tracking_env import TrackingEnv
 from envs.tracking_task import TrackingConfig
+from handroid_data.errors import check_output
 from handroid_data.reference_motion import ReferenceMotion
 from policies.rl_training import TrainSettings, TrainSummary, check_run_folder, saved_task_dict
 from policies.rl_training import train as train_ppo
@@ -29,7 +30,7 @@ def train(
 ) -> TrainSummary:
     """Train (or, with ``resume``, continue) a tracking policy for the reference at
     ``reference_path`` (``settings.task``: a :class:`TrackingConfig`; ``None``: the paper's)."""
-    out = Path(out)
+    out = check_output(out, "out", folder=True)
     check_run_folder(out, resume)
     if settings.task is None:
         settings = dataclasses.replace(settings, task=TrackingConfig())
