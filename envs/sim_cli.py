@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="simulated duration (s)")
     parser.add_argument("--rate", type=float, default=50.0, help="control rate (Hz)")
     parser.add_argument("--out", type=Path, help="record the rollout to this MCAP file")
-    parser.set_defaults(run=_run)
+    parser.set_defaults(run=run)
 
 
 def scripted_targets(scene: str, t: float) -> np.ndarray:
@@ -135,7 +135,8 @@ def _check_duration(seconds: float, rate_hz: float, flags: tuple[str, str] = ("s
         raise HandroidError(f"{flags[0]}: expected at least one control period ({period:g} s), got {seconds}")
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run the subcommand on its parsed ``args``; the exit status."""
     _check_duration(args.seconds, args.rate, ("--seconds", "--rate"))
     if args.out is None:
         print(rollout(args.scene, args.seconds, args.rate).line())

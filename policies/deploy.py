@@ -2,7 +2,9 @@
 
 :func:`load_policy` recognises the folder: a tracking policy (``policy.pt``, ``config.json``,
 ``reference.npz``, from ``handroid train track``), a velocity policy (``policy.pt`` and a
-``config.json`` whose task has ``commands``, from ``handroid train velocity``), or a grasp
+``config.json`` whose task has ``commands``, from ``handroid train velocity``), a student
+distilled from one (``student.pt``, ``config.json`` with ``kind: student``, from ``handroid
+train distill``; it takes velocity commands too), or a grasp
 policy (``model.safetensors``; simulation only: it needs the object's point cloud and the arm).
 
 :func:`run_policy` first moves the robot from where it stands to the policy's start pose (the
@@ -33,7 +35,7 @@ from handroid_data.errors import HandroidError
 from handroid_data.spec import SPEC
 
 LEAD_IN_S = 2.0
-KINDS = ("tracking", "velocity", "grasp")
+KINDS = ("tracking", "velocity", "student", "grasp")
 
 
 class DeployError(HandroidError):
@@ -50,6 +52,11 @@ class LoadedPolicy:
     embodiment: str
     policy: object
 
+    @property
+    def takes_commands(self) -> bool:
+        """Whether it follows velocity commands (a velocity policy or a student of one)."""
+        return self.kind in ("velocity", "student")
+
     def start_pose(self) -> np.ndarray:
         if self.kind == "tracking":
             return np.array(self.policy.motion.joint_pos[0])
@@ -64,6 +71,11 @@ def load_policy(folder: str | Path) -> LoadedPolicy:
         from policies.grasp_policy.controller import load_controller
 
         return LoadedPolicy("grasp", folder, 0.0, "hand", load_controller(folder))
+    from policies.distill.student import Student, is_student_folder
+
+    if is_student_folder(folder):
+        student = Student.load(folder)
+        return LoadedPolicy("student", folder, float(student.task.control_hz), "humanoid", student)
     config = folder / "config.json"
     if not ((folder / "policy.pt").is_file() and config.is_file()):
         raise DeployError(
@@ -135,6 +147,10 @@ class _Controller:
             from policies.tracking.policy import TrackingController
 
             self.inner = TrackingController(loaded.policy)
+        elif loaded.kind == "student":
+            from policies.distill.student import StudentController
+
+            self.inner = StudentController(loaded.policy)
         else:
             from policies.velocity.policy import VelocityController
 
@@ -193,7 +209,7 @@ def run_policy(
 
     if loaded.kind == "grasp":
         raise DeployError(f"{loaded.folder}: a grasp policy runs in its simulated task; use --backend sim")
-    if loaded.kind == "velocity" and commands is None:
+    if loaded.takes_commands and commands is None:
         raise DeployError("commands: a velocity policy needs commands (FILE, keyboard or gamepad)")
     if abs(robot.control_dt * loaded.control_hz - 1.0) > 1e-6:
         raise DeployError(
@@ -250,7 +266,7 @@ def run_policy(
                 break
             if controller.done:
                 break
-            target = controller.targets(state, time.perf_counter() - wall0)
+            target = controller.targets(state, stats.ticks * robot.control_dt)  # the schedule's clock: ticks
         stats.wall_s = time.perf_counter() - wall0
     except SafetyStop as exc:
         stats.ended_by = "safety"

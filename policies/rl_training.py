@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -29,7 +30,7 @@ import torch
 
 from envs.humanoid_vec_env import HumanoidVecEnv
 from handroid_data.atomic_file import atomic_output
-from handroid_data.errors import HandroidError
+from handroid_data.errors import HandroidError, check_output
 
 CONFIG_FILE = "config.json"
 POLICY_FILE = "policy.pt"
@@ -161,6 +162,7 @@ def saved_task_dict(out: Path) -> dict:
 
 def check_run_folder(out: Path, resume: bool) -> None:
     """A new run needs a folder without one; ``resume`` needs its last checkpoint."""
+    check_output(out, "out", folder=True, error=TrainingError)
     last = Path(out) / "checkpoints" / LAST
     if resume and not last.exists():
         raise TrainingError(f"{last}: no checkpoint to resume from (train without --resume first)")
@@ -206,8 +208,10 @@ def load_actor(path: Path) -> torch.nn.Module:
     try:
         saved = torch.load(path, map_location="cpu", weights_only=True)
         actor = build_actor(saved["actor"], saved["obs_dim"], saved["num_actions"], saved["state_dict"])
-    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
-        raise PolicyFolderError(f"{path}: not a trained policy's weights ({exc})") from None
+    except (KeyError, RuntimeError, TypeError, ValueError, EOFError, pickle.UnpicklingError) as exc:
+        raise PolicyFolderError(
+            f"{path}: not a trained policy's weights ({type(exc).__name__}: {exc})"
+        ) from None
     return actor.eval()
 
 

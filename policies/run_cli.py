@@ -35,10 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--object", default=None, help="grasp policy: the object (default: the first one)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fast", action="store_true", help="--backend sim: do not wait for the wall clock")
-    parser.set_defaults(run=_run)
+    parser.set_defaults(run=run)
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run the subcommand on its parsed ``args``; the exit status."""
     import torch
 
     from envs.backends import BackendError, robot_from_args
@@ -61,7 +62,7 @@ def _run(args: argparse.Namespace) -> int:
 
         from policies.commands import open_commands
 
-        if loaded.kind != "velocity":
+        if not loaded.takes_commands:
             raise BackendError(
                 f"--commands: only for a velocity policy; {args.policy} is a {loaded.kind} policy"
             )

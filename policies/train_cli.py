@@ -189,6 +189,10 @@ def _train(args: argparse.Namespace) -> int:
         cfg = finetune_config(args.init, **overrides)
     else:
         cfg = make_config(args.config, **overrides)
+    if args.max_minutes is not None and not args.max_minutes > 0:
+        from handroid_data.errors import HandroidError
+
+        raise HandroidError(f"--max-minutes: expected a positive number of minutes, got {args.max_minutes}")
     max_seconds = None if args.max_minutes is None else 60.0 * args.max_minutes
     summary = train(cfg, args.dataset, args.out, args.resume, not args.no_progress, max_seconds, args.init)
     print(summary.line())

@@ -28,11 +28,6 @@ from handroid_data.cli import COMMANDS, build_parser, main
 
 REPO = Path(__file__).resolve().parents[1]
 KINDS = ("missing", "wrong-kind", "range", "malformed", "exists")
-TORCH_LOAD = (
-    "policies/rl_training.py:load_actor catches KeyError/RuntimeError/TypeError/ValueError, but "
-    "torch.load(weights_only=True) of a file that is not a checkpoint raises pickle.UnpicklingError: "
-    "a traceback instead of 'policy.pt: not a trained policy's weights'"
-)
 
 
 def leaf_commands() -> list[str]:
@@ -94,6 +89,9 @@ CASES = [
     case("sim", "range", "--seconds 0", "--seconds"),
     case("sim", "range", "--seconds -1", "--seconds"),
     case("sim", "range", "--rate 0", "--rate"),
+    case("sim", "malformed", "--commands {txt}", "--commands", "only with --policy"),
+    case("sim", "missing", "--policy {missing}", "{missing}"),
+    case("sim", "wrong-kind", "--scene hand_fixed --policy {walk}", "--scene", "humanoid"),
     case("sim", "malformed", "--scene nowhere", "--scene", "nowhere"),
     case("sim", "exists", "--seconds 0.1 --out {recorded}", "--out", "{recorded}", "already exists"),
     case("sim", "exists", "--seconds 0.1 --out {txt}/x.mcap", "--out", "{txt}"),
@@ -134,18 +132,17 @@ CASES = [
         "wrong-kind",
         "--policy {bad_track} --out {new}",
         "{bad_track}/policy.pt",
-        xfail=TORCH_LOAD,
     ),
     case("eval track", "range", "--policy {walk} --episodes 0 --out {new}", "--episodes"),
     case("eval track", "exists", "--policy {walk} --episodes 1 --out {txt}", "--out", "{txt}"),
     case("eval velocity", "missing", "--policy {missing} --out {new}", "{missing}"),
+    case("eval velocity", "exists", "--policy {walk} --out {txt}", "--out", "{txt}"),
     case("eval velocity", "wrong-kind", "--policy {walk} --out {new}", "{walk}/config.json", "velocity"),
     case(
         "eval velocity",
         "wrong-kind",
         "--policy {bad_velocity} --out {new}",
         "{bad_velocity}/policy.pt",
-        xfail=TORCH_LOAD,
     ),
     case("eval velocity", "malformed", "--policy {walk} --commands 1,2 --out {new}", "--commands", "1,2"),
     case("eval velocity", "range", "--policy {walk} --episodes 0 --out {new}", "--episodes"),
@@ -166,15 +163,7 @@ CASES = [
     case("train grasp", "range", "--dataset {empty} --batch-size 0 --out {new}", "--batch-size"),
     case("train grasp", "range", "--dataset {empty} --lr -1 --out {new}", "--lr"),
     case("train grasp", "range", "--dataset {empty} --n-obs 0 --out {new}", "--n-obs"),
-    case(
-        "train grasp",
-        "range",
-        "--dataset {empty} --max-minutes 0 --out {new}",
-        "--max-minutes",
-        xfail="policies/train_cli.py:_train passes --max-minutes on as train(max_seconds=60*M) unchecked; "
-        "the library's error names max_seconds, which the user did not type (the CLI should check "
-        "--max-minutes > 0)",
-    ),
+    case("train grasp", "range", "--dataset {empty} --max-minutes 0 --out {new}", "--max-minutes"),
     case(
         "train grasp", "malformed", "--dataset {empty} --config nonsense --out {new}", "--config", "nonsense"
     ),
@@ -199,40 +188,16 @@ CASES = [
     case("train velocity", "missing", "--task-config {missing}.json --out {new}", "{missing}.json"),
     case("train velocity", "wrong-kind", "--task-config {json} --out {new}", "{json}", "not JSON"),
     case("train velocity", "missing", "--out {new} --resume", "{new}", "resume"),
-    case(
-        "train velocity",
-        "exists",
-        "--envs 1 --iterations 1 --out {txt}",
-        "--out",
-        "{txt}",
-        xfail="a file as --out: check_run_folder (policies/rl_training.py) lets it through, and "
-        "policies/rl_training.py:train's out.mkdir raises FileExistsError (a traceback) after the "
-        "environment is built",
-    ),
+    case("train velocity", "exists", "--envs 1 --iterations 1 --out {txt}", "--out", "{txt}"),
     case("train distill", "missing", "--dataset {missing} --out {new}", "{missing}"),
     case("train distill", "wrong-kind", "--dataset {empty} --out {new}", "{empty}", "distill collect"),
-    case(
-        "train distill",
-        "wrong-kind",
-        "--dataset {txt} --out {new}",
-        "{txt}",
-        xfail="policies/distill/dataset.py:read_distill_meta catches FileNotFoundError and "
-        "JSONDecodeError only: a file as --dataset raises NotADirectoryError (a traceback)",
-    ),
+    case("train distill", "wrong-kind", "--dataset {txt} --out {new}", "{txt}"),
     case("train distill", "wrong-kind", "--dataset {empty} --student {json} --out {new}", "{json}"),
     case("train distill", "range", "--dataset {empty} --dagger-rounds -1 --out {new}", "--dagger-rounds"),
     case("train distill", "range", "--dataset {empty} --dagger-episodes 0 --out {new}", "--dagger-episodes"),
     case("train distill", "range", "--dataset {empty} --dagger-seconds 0 --out {new}", "--dagger-seconds"),
     case("train distill", "exists", "--dataset {empty} --out {trained}", "{trained}", "holds a student"),
-    case(
-        "train distill",
-        "exists",
-        "--dataset {empty} --out {txt}",
-        "--out",
-        "{txt}",
-        xfail="policies/distill/training.py:train_distill checks --out only for a student.pt in it: a "
-        "file as --out passes, and writing the student fails after behaviour cloning",
-    ),
+    case("train distill", "exists", "--dataset {empty} --out {txt}", "--out", "{txt}"),
     # distill
     case("distill collect", "missing", "--teacher {missing} --episodes 1 --out {new}", "{missing}"),
     case(
@@ -247,7 +212,6 @@ CASES = [
         "wrong-kind",
         "--teacher {bad_velocity} --episodes 1 --out {new}",
         "{bad_velocity}/policy.pt",
-        xfail=TORCH_LOAD,
     ),
     case("distill collect", "range", "--teacher {walk} --episodes 0 --out {new}", "--episodes"),
     case("distill collect", "range", "--teacher {walk} --episodes 1 --seconds 0 --out {new}", "--seconds"),
@@ -258,6 +222,7 @@ CASES = [
         "{collected}/dataset",
         "already exists",
     ),
+    case("distill collect", "exists", "--teacher {walk} --episodes 1 --out {txt}", "--out", "{txt}"),
     # gait
     case("gait plan", "range", "--fps 0 --out {new}.npz", "--fps"),
     case("gait plan", "range", "--duration 0 --out {new}.npz", "--duration"),
@@ -277,7 +242,6 @@ CASES = [
         "wrong-kind",
         "{walk_ref} --policy {bad_track}",
         "{bad_track}/policy.pt",
-        xfail=TORCH_LOAD,
     ),
     case("gait play", "malformed", "{walk_ref} --backend dynamixel", "--port"),
     case("gait play", "exists", "{walk_ref} --record {recorded}", "--record", "{recorded}"),
@@ -315,7 +279,7 @@ CASES = [
     case("run", "wrong-kind", "--policy {txt}", "{txt}", "policy folder"),
     case("run", "wrong-kind", "--policy {bad_config}", "{bad_config}/config.json"),
     case("run", "wrong-kind", "--policy {bad_weights}", "{bad_weights}/model.safetensors"),
-    case("run", "wrong-kind", "--policy {bad_track}", "{bad_track}/policy.pt", xfail=TORCH_LOAD),
+    case("run", "wrong-kind", "--policy {bad_track}", "{bad_track}/policy.pt"),
     case(
         "run",
         "wrong-kind",

@@ -137,6 +137,12 @@ def test_the_student_is_evaluated_like_a_teacher(collected, tmp_path, capsys):
     assert code == 0
     row = json.loads((tmp_path / "eval" / "results.json").read_text())["commands"][0]
     assert row["episodes"] == 1 and {"velocity_error_m_s", "falls", "step_frequency_hz"} <= set(row)
+    # `handroid sim` plays a command schedule with it (the file's clock: simulated ticks).
+    schedule = tmp_path / "commands.csv"
+    schedule.write_text("0,0.1,0,0\n1,0,0,0.3\n2,0,0,0\n")
+    capsys.readouterr()
+    assert main(["sim", "--scene", "humanoid", "--policy", str(out), "--commands", str(schedule)]) == 0
+    assert "(student) on sim: 101 ticks" in capsys.readouterr().out
 
 
 def test_bad_inputs_get_named_errors(collected, teacher, tmp_path, capsys):

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from handroid_data.atomic_file import atomic_output
 from handroid_data.convert import ConvertError, convert
+from handroid_data.errors import check_output
 from policies.distill.rollout import RolloutSettings, RolloutSummary, record_rollouts
 from policies.distill.student import StudentError
 from policies.velocity.policy import VelocityPolicy
@@ -35,7 +36,7 @@ def read_distill_meta(dataset: Path) -> dict:
     path = Path(dataset) / DISTILL_META
     try:
         return json.loads(path.read_text())
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         raise StudentError(
             f"{path}: missing; expected a dataset from `handroid distill collect` (it names the teacher)"
         ) from None
@@ -55,10 +56,10 @@ def _round(rollouts: RolloutSummary, first: int, info: dict) -> dict:
 def collect(teacher_dir: Path, out: Path, settings: RolloutSettings) -> tuple[Path, RolloutSummary]:
     """Teacher rollouts into ``out/recordings/round_0``, converted into ``out/dataset``;
     returns the dataset's path and what the rollouts did."""
-    out = Path(out)
+    out = check_output(out, "out", folder=True, error=StudentError)
     dataset = out / "dataset"
     if dataset.exists():
-        raise StudentError(f"{dataset}: already exists; expected a new --out folder")
+        raise StudentError(f"out: {dataset}: already exists; expected a new folder")
     teacher_dir = Path(teacher_dir).resolve()
     task = VelocityPolicy.load(teacher_dir).task
     rollouts = record_rollouts(teacher_dir, out / "recordings" / "round_0", settings)

@@ -30,6 +30,7 @@ import torch
 
 from envs.velocity_task import VelocityConfig
 from handroid_data.atomic_file import atomic_output
+from handroid_data.errors import check_output
 from handroid_data.feature_keys import ACTION, JOINT_COMMANDS
 from handroid_data.window_loader import WindowDataset
 from policies.distill.dataset import append_rollouts, read_distill_meta
@@ -145,9 +146,9 @@ def train_distill(
     """Behaviour cloning on ``dataset``, then ``dagger.rounds`` DAgger rounds; the student is
     written to ``out`` (and after behaviour cloning to ``out/bc``). ``teacher_dir`` overrides
     the teacher the dataset names."""
-    dataset, out = Path(dataset), Path(out)
+    dataset, out = Path(dataset), check_output(out, "out", folder=True, error=StudentError)
     if (out / "student.pt").exists():
-        raise StudentError(f"{out}: holds a student already; expected a new folder")
+        raise StudentError(f"out: {out}: holds a student already; expected a new folder")
     meta = read_distill_meta(dataset)
     teacher = Path(teacher_dir or meta["teacher"])
     task = VelocityConfig.from_dict(meta["task"])

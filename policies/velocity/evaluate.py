@@ -37,9 +37,11 @@ from envs.sim_robot import SimRobot
 from envs.tracking_task import CONTROLLED
 from envs.velocity_task import DEFAULT_POSE, VelocityConfig, heading_velocity
 from handroid_data.episode_sink import EpisodeSink
+from handroid_data.errors import check_output
 from handroid_data.reference_motion import robot_root_joint
 from handroid_data.rotations import quat_apply
 from policies.gait.playback import FALL_HEIGHT, FALL_TILT
+from policies.rl_training import PolicyFolderError
 from policies.velocity.policy import VelocityController, VelocityPolicy
 
 EVAL_STREAM = 7_919_002
@@ -250,8 +252,6 @@ def parse_commands(text: str) -> list[np.ndarray]:
         except ValueError:
             command = np.zeros(0)
         if command.shape != (3,) or not np.isfinite(command).all():
-            from policies.rl_training import PolicyFolderError
-
             raise PolicyFolderError(
                 f"commands: {part!r}: expected three numbers vx,vy,wz (m/s, m/s, rad/s) per command, "
                 "commands separated by ';'"
@@ -276,6 +276,7 @@ def evaluate_velocity(
     from policies.tracking.evaluate import open_recording
     from policies.velocity.plot import plot_velocities
 
+    check_output(out, "out", folder=True, error=PolicyFolderError)
     controller, task = load_controller(Path(policy_dir))
     r = randomization if randomization is not None else task.randomization
     out = Path(out)
