@@ -96,6 +96,8 @@ class EventRecorder:
         self.last_t = 0.0
 
     def __call__(self, t: float, kind: str, **fields) -> None:
+        """Log event ``kind`` with ``fields`` at robot time ``t`` (s), restamped by ``clock``
+        (``t`` kept as ``robot_time``) or as ``t - offset``, and never before the previous event."""
         if self.clock is not None:
             fields["robot_time"] = round(t, 6)
             t = self.clock()

@@ -40,6 +40,7 @@ class CheckResult:
     passed: bool
 
     def row(self) -> str:
+        """The check as one table row: ``ok``/``FAIL``, name, value, unit and bound."""
         mark = "ok  " if self.passed else "FAIL"
         return f"{mark} {self.name:<46} {self.value:>10.4g} {self.unit:<6} {self.bound}"
 

@@ -67,6 +67,8 @@ class StateBlock:
 
     @classmethod
     def decode(cls, ids: tuple[int, ...], rows: dict[int, tuple[bytes, int]]) -> StateBlock:
+        """Unpack the servos' state-block rows (``{servo_id: (bytes, error)}``) in the order of
+        ``ids``; a missing or short row leaves that servo's fields 0 and ``ok`` False."""
         length = dm.STATE_BLOCK[1]
         raw = np.zeros((len(ids), length), dtype=np.uint8)
         ok = np.zeros(len(ids), dtype=bool)
@@ -106,6 +108,8 @@ class DynamixelBus:
         self.is_open = False
 
     def open(self) -> None:
+        """Open the serial port at :attr:`baud` and drain stale bytes; raises :class:`BusError`
+        if the port cannot be opened."""
         try:
             opened = self.port.openPort() and self.port.setBaudRate(self.baud)
         except Exception as exc:  # pyserial raises SerialException / OSError subclasses
@@ -124,6 +128,7 @@ class DynamixelBus:
                 os.read(fd, 4096)
 
     def close(self) -> None:
+        """Close the serial port (nothing if it is closed already)."""
         with self.lock:
             if self.is_open:
                 self.port.closePort()
@@ -161,6 +166,9 @@ class DynamixelBus:
             )
 
     def read(self, servo_id: int, address: int, size: int, what: str) -> int:
+        """Read ``size`` (1, 2 or 4) bytes at ``address`` of ``servo_id`` as an unsigned integer;
+        raises :class:`BusError` naming the servo and ``what`` if every try fails or the servo
+        reports an error."""
         fn = {1: self.packets.read1ByteTxRx, 2: self.packets.read2ByteTxRx, 4: self.packets.read4ByteTxRx}
         with self.lock:
             for _ in range(TRIES):

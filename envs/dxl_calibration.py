@@ -75,6 +75,7 @@ class Calibration:
 
     @property
     def ids(self) -> tuple[int, ...]:
+        """The servo IDs of the 27 joints, spec order."""
         return tuple(c.servo_id for c in self.joints)
 
     # --- conversions (arrays in spec order) ------------------------------------------------
@@ -111,6 +112,7 @@ class Calibration:
     # --- file ---------------------------------------------------------------------------------
 
     def to_dict(self) -> dict:
+        """The calibration as the file's JSON object (see the module docstring)."""
         return {
             "format": FORMAT,
             "spec_version": SPEC.version,
@@ -123,6 +125,7 @@ class Calibration:
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the calibration file to ``path`` atomically; returns the path."""
         path = Path(path)
         with atomic_output(path, "w") as f:
             f.write(json.dumps(self.to_dict(), indent=2) + "\n")
@@ -130,6 +133,9 @@ class Calibration:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Calibration:
+        """Read a calibration file; raises :class:`CalibrationError` naming the file, joint and
+        field when it is missing, not JSON, of another format, or has a servo ID, zero or sign
+        that does not fit the spec."""
         path = Path(path)
         try:
             data = json.loads(path.read_text())

@@ -99,6 +99,8 @@ class ServoModel:
 
     @property
     def has_current(self) -> bool:
+        """Whether address 126 is Present Current (``current_unit`` known) rather than Present
+        Load."""
         return self.current_unit is not None
 
     def effort_from_raw(self, raw: int) -> float:

@@ -137,6 +137,7 @@ class Packet:
 
     @property
     def is_status(self) -> bool:
+        """Whether this is a status packet (instruction ``0x55``)."""
         return self.instruction == STATUS
 
 
@@ -178,6 +179,8 @@ class PacketReader:
         self.skipped_bytes = 0
 
     def feed(self, data: bytes) -> list[Packet]:
+        """Append ``data`` to the buffer; returns the packets it completed, in order (a partial
+        packet waits for the next call)."""
         self._buf += data
         out: list[Packet] = []
         buf = self._buf

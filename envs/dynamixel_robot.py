@@ -129,6 +129,10 @@ class DynamixelRobot(Robot):
     # --- connect ----------------------------------------------------------------------
 
     def connect(self) -> None:
+        """Open the bus, check every spec servo's model, configure the servos with torque off,
+        read the first state (and the mainboard's IMU when it answers) and the embodiment, then
+        turn torque on holding the present positions and start the watchdog thread; raises
+        :class:`ConnectError` (the port closed again) if a servo or the mainboard does not answer."""
         cfg = self.config
         self.bus.open()
         try:
@@ -211,6 +215,8 @@ class DynamixelRobot(Robot):
 
     @property
     def embodiment(self) -> str:
+        """The embodiment the robot is in now: given in the config or read from the slides at
+        connect, then the one :meth:`switch_embodiment` moved it to."""
         return self._embodiment
 
     def _set_embodiment(self, embodiment: str) -> None:
@@ -225,12 +231,17 @@ class DynamixelRobot(Robot):
         return self.read_state()
 
     def command(self, joint_targets: np.ndarray, arm_targets: np.ndarray | None = None) -> None:
+        """Set the 27 joint position targets (spec order, rad / m) for the next :meth:`step`; raises
+        ``ValueError`` for ``arm_targets`` (no arm on this backend)."""
         if arm_targets is not None:
             raise ValueError(f"arm_targets: the Dynamixel backend on {self.config.port} drives no arm")
         self._target = check_targets(joint_targets, len(SPEC.joints), "joint_targets")
         self._last_command = time.perf_counter()
 
     def step(self) -> RobotState:
+        """One control period: write the goals after the command filter (limits, largest step),
+        wait for the period's end (when ``realtime``), read every servo (and the IMU) and judge
+        the reading; returns the state. Raises :class:`SafetyStop` once torque has gone off."""
         self._deliver()
         self._raise_if_tripped()
         now = time.perf_counter()
@@ -281,6 +292,7 @@ class DynamixelRobot(Robot):
         self._last_step = now
 
     def read_state(self) -> RobotState:
+        """The state read by the latest :meth:`step` (or at connect), without touching the bus."""
         self._deliver()
         return self._state
 
@@ -290,6 +302,7 @@ class DynamixelRobot(Robot):
         return self._sent.copy()
 
     def set_event_sink(self, sink) -> None:
+        """Set the event sink and hand it the safety events queued so far."""
         super().set_event_sink(sink)
         self._deliver()
 

@@ -147,6 +147,9 @@ class FakeBus:
         return out
 
     def handle(self, packet: p.Packet, now: float) -> list[tuple[float, bytes]]:
+        """Answer one packet from the host at ``now`` (perf-counter s): advance physics, run the
+        instruction; returns ``(due_time, bytes)`` for each status packet, due when its last byte
+        would arrive on the bus (plus the injected latency)."""
         if packet.is_status:
             return []
         self.counters.instructions += 1
@@ -332,6 +335,9 @@ class FakeBus:
         return f"ok {line.strip()}"
 
     def status(self) -> dict:
+        """The emulator's state as the console's ``status`` line gives it: wall and simulated time
+        (s), per-servo torque, temperature (degC), hardware error, watchdog, goal and present
+        position (pulses), the active faults and the packet counters."""
         return {
             "time": time.perf_counter() - self.t0,
             "sim_time": self.physics.sim_time,

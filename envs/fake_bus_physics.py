@@ -89,10 +89,12 @@ class ServoPhysics:
     # --- conversions (spec order) -----------------------------------------------------
 
     def joint_from_pulses(self, pulses: np.ndarray) -> np.ndarray:
+        """Joint positions (27, rad / m) from servo pulses, through the true mounting."""
         m = self.mounting
         return (pulses - m.zero) * m.sign / (RATIO * RAD_TO_PULSES)
 
     def pulses_from_joint(self, q: np.ndarray) -> np.ndarray:
+        """Servo pulses (27, float) for joint positions ``q`` (rad / m), through the true mounting."""
         m = self.mounting
         return m.zero + m.sign * RATIO * q * RAD_TO_PULSES
 
@@ -160,6 +162,8 @@ class ServoPhysics:
         self.publish()
 
     def set_temperature(self, index: int, degc: float) -> None:
+        """Set servo ``index``'s (spec order) temperature in the heating model to ``degc`` (degC)
+        and publish the present values."""
         temps = getattr(self, "_temps", None)
         if temps is not None:
             temps[index] = degc
@@ -167,4 +171,5 @@ class ServoPhysics:
 
     @property
     def sim_time(self) -> float:
+        """The scene's simulated time, s."""
         return float(self.data.time)

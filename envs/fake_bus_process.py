@@ -36,9 +36,11 @@ class FakeBusProcess:
         return self.proc.stdout.readline().strip()
 
     def status(self) -> dict:
+        """The emulator's ``status`` (see :meth:`envs.fake_bus.FakeBus.status`), parsed."""
         return json.loads(self.command("status"))
 
     def close(self) -> None:
+        """Ask the emulator to quit and wait for it (5 s), else kill it."""
         if self.proc.poll() is None:
             try:
                 self.proc.stdin.write("quit\n")

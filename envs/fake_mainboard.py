@@ -31,23 +31,29 @@ class EmulatedMainboard:
 
     @property
     def servo_id(self) -> int:
+        """The mainboard's bus ID, :data:`envs.dxl_models.MAINBOARD_ID`."""
         return dm.MAINBOARD_ID
 
     def error_byte(self, result: StatusError = StatusError.NONE) -> int:
+        """The status packet's error byte: ``result`` (a mainboard raises no Alert)."""
         return int(result)
 
     def read(self, address: int, length: int) -> tuple[StatusError, bytes]:
+        """``length`` bytes of the table from ``address``, or Data Range Error past its end."""
         if length < 1 or address + length > len(self.table):
             return StatusError.DATA_RANGE, b""
         return StatusError.NONE, bytes(self.table[address : address + length])
 
     def write(self, address: int, data: bytes) -> StatusError:
+        """Refuse every write (Access Error): the table is read-only."""
         return StatusError.ACCESS
 
     def reboot(self) -> None:
         """Nothing to clear."""
 
     def publish(self, imus: dict[str, ImuReading]) -> None:
+        """Write each IMU in :data:`envs.dxl_models.IMU_BLOCKS` found in ``imus`` into its table
+        block: quaternion (wxyz), angular velocity (rad/s), specific force (m/s^2), float32."""
         for name, address in dm.IMU_BLOCKS.items():
             imu = imus.get(name)
             if imu is None:

@@ -68,47 +68,61 @@ class EmulatedServo:
         self.table[address : address + size] = (value & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
 
     def get(self, address: int, size: int, signed: bool = False) -> int:
+        """The little-endian integer of ``size`` bytes at ``address`` (two's complement if
+        ``signed``)."""
         return int.from_bytes(self.table[address : address + size], "little", signed=signed)
 
     @property
     def servo_id(self) -> int:
+        """The servo's ID, as its table holds it."""
         return self.table[dm.ID]
 
     @property
     def baud(self) -> int:
+        """The baud rate its Baud Rate field selects (57 600 for an unknown code)."""
         code = self.table[dm.BAUD_RATE]
         return next((b for b, c in dm.BAUD_CODES.items() if c == code), 57_600)
 
     @property
     def torque_on(self) -> bool:
+        """Whether Torque Enable is on."""
         return bool(self.table[dm.TORQUE_ENABLE])
 
     @property
     def hardware_error(self) -> int:
+        """The Hardware Error Status bits (:class:`envs.dxl_protocol.HardwareError`)."""
         return self.table[dm.HARDWARE_ERROR_STATUS]
 
     @property
     def return_delay_s(self) -> float:
+        """The servo's Return Delay Time, s (2 us per unit)."""
         return self.table[dm.RETURN_DELAY_TIME] * 2e-6
 
     @property
     def extended(self) -> bool:
+        """Whether the servo is in extended position mode (operating mode 4: no position limits)."""
         return self.table[dm.OPERATING_MODE] == 4
 
     def goal(self) -> int:
+        """Goal Position, pulses (signed)."""
         return self.get(dm.GOAL_POSITION, 4, signed=True)
 
     def error_byte(self, result: StatusError = StatusError.NONE) -> int:
+        """The status packet's error byte: ``result``, with the Alert bit while a hardware error is
+        set."""
         return int(result) | (ALERT if self.hardware_error else 0)
 
     # --- instructions ------------------------------------------------------------------
 
     def read(self, address: int, length: int) -> tuple[StatusError, bytes]:
+        """``length`` bytes of the table from ``address``, or Data Range Error past its end."""
         if length < 1 or address + length > dm.CONTROL_TABLE_SIZE:
             return StatusError.DATA_RANGE, b""
         return StatusError.NONE, bytes(self.table[address : address + length])
 
     def write(self, address: int, data: bytes) -> StatusError:
+        """Write ``data`` at ``address`` under the firmware's rules (module docstring); returns the
+        status error, ``StatusError.NONE`` when written."""
         n = len(data)
         if n < 1 or address + n > dm.CONTROL_TABLE_SIZE:
             return StatusError.DATA_RANGE

@@ -86,6 +86,9 @@ class GraspEnv(gym.Env):
         self.robot: SimRobot | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode: object ``options["object"]`` (else one drawn) at trial
+        ``options["trial"]`` of the stage's placements (else a drawn trial); returns the first
+        observation and ``{"object", "placement"}``."""
         super().reset(seed=seed)
         options = options or {}
         key = options.get("object") or self.objects[int(self.np_random.integers(len(self.objects)))]
@@ -100,6 +103,9 @@ class GraspEnv(gym.Env):
         return self._observation(), {"object": key, "placement": self.placement}
 
     def step(self, action: np.ndarray):
+        """Clip ``action`` (34,: arm rad, then Handroid rad / m) to the joint limits and run one
+        control period; returns ``(observation, reward, terminated, truncated, info)``, reward 1.0
+        and terminated on success, truncated at ``max_seconds``."""
         action = np.clip(np.asarray(action, dtype=np.float64), ACTION_LOWER, ACTION_UPPER)
         self.robot.command(action[7:], action[:7])
         state = self.robot.step()

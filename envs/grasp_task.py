@@ -48,6 +48,7 @@ class ObjectPlacement:
 
     @property
     def quat(self) -> np.ndarray:
+        """The resting orientation: yaw about the base z axis as a quaternion (wxyz)."""
         return np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
 
 
@@ -103,6 +104,8 @@ class ObjectCloud:
         self.points = obj.sample_points(N_POINTS, seed=seed).astype(np.float64)
 
     def at(self, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+        """The 512 points (float32, (512, 3), m) in the base frame for the object at ``pos`` (m)
+        with orientation ``quat`` (wxyz)."""
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, quat)
         return (self.points @ rot.reshape(3, 3).T + pos).astype(np.float32)
@@ -118,6 +121,8 @@ class SuccessMonitor:
         self.max_lift = 0.0
 
     def update(self, t: float, z: float) -> bool:
+        """Record the object height ``z`` (m, base frame) at time ``t`` (s); returns whether the
+        task has succeeded (it stays True once reached)."""
         lift = z - self.rest_z
         self.max_lift = max(self.max_lift, lift)
         if lift >= LIFT_HEIGHT:

@@ -41,6 +41,7 @@ class Part:
     pos: tuple[float, float, float]
 
     def volume(self) -> float:
+        """The part's volume, m^3."""
         s = self.size
         if self.shape == "box":
             return 8 * s[0] * s[1] * s[2]
@@ -51,6 +52,7 @@ class Part:
         return 4 / 3 * np.pi * s[0] * s[1] * s[2]
 
     def mesh(self) -> trimesh.Trimesh:
+        """The part as a triangle mesh in the object frame (m)."""
         s = self.size
         if self.shape == "box":
             m = trimesh.creation.box(extents=[2 * s[0], 2 * s[1], 2 * s[2]])

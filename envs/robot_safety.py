@@ -72,6 +72,7 @@ class SafetyEvent:
     fields: dict[str, Any] = field(default_factory=dict)
 
     def message(self) -> str:
+        """The event as one line: action, reason, the servo and joint, and the detail."""
         where = ""
         if "servo_id" in self.fields:
             where = f" at servo ID {self.fields['servo_id']} (joint {self.fields.get('joint')})"
@@ -79,6 +80,8 @@ class SafetyEvent:
         return f"{self.action}: {self.reason}{where}" + (f": {detail}" if detail else "")
 
     def payload(self) -> dict[str, Any]:
+        """The event's fields for ``log_event(t, "safety", **payload)``: action, reason and the
+        extra fields."""
         return {"action": self.action, "reason": self.reason, **self.fields}
 
 

@@ -73,6 +73,8 @@ class RolloutSummary:
     arm_ik_median_ms: float | None
 
     def line(self) -> str:
+        """The summary as the one line ``handroid sim`` prints (torso figures for the humanoid,
+        the arm IK time with an arm)."""
         text = (
             f"{self.scene}: {self.simulated_s:.1f} s simulated in {self.wall_s:.2f} s "
             f"({self.simulated_s / self.wall_s:.0f}x real time) at {self.rate_hz:g} Hz; "

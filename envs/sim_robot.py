@@ -59,6 +59,7 @@ class SimRobot(Robot):
 
     @property
     def embodiment(self) -> str:
+        """The embodiment the robot is in now ("hand" or "humanoid")."""
         return self._embodiment
 
     def _set_embodiment(self, embodiment: str) -> None:
@@ -80,6 +81,8 @@ class SimRobot(Robot):
         return self.read_state()
 
     def command(self, joint_targets: np.ndarray, arm_targets: np.ndarray | None = None) -> None:
+        """Set the actuators' position targets: 27 joints (spec order, rad / m) and, with an arm,
+        its 7 joints (rad); raises :class:`SpecError` for arm targets in a scene without one."""
         self.data.ctrl[self._act] = check_targets(joint_targets, len(SPEC.joints), "joint_targets")
         if arm_targets is not None:
             if not self.has_arm:
@@ -87,6 +90,8 @@ class SimRobot(Robot):
             self.data.ctrl[self._arm_act] = check_targets(arm_targets, len(ARM_JOINT_NAMES), "arm_targets")
 
     def step(self) -> RobotState:
+        """Advance the physics to the next control tick (tick k at ``k * control_dt`` s) and
+        return the state there."""
         self._ticks += 1
         steps = int(round((self._ticks * self.control_dt - self.data.time) / self.model.opt.timestep))
         mujoco.mj_step(self.model, self.data, nstep=max(1, steps))
@@ -94,6 +99,8 @@ class SimRobot(Robot):
         return self.read_state()
 
     def read_state(self) -> RobotState:
+        """The state at the current simulated time: joints (rad / m, rad/s / m/s, actuator forces
+        N*m / N), the IMUs and, with an arm, its joints; copies, not views."""
         d = self.data
         imu = {
             name: ImuReading(

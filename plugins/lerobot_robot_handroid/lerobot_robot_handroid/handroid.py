@@ -48,10 +48,12 @@ class Handroid(Robot):
 
     @cached_property
     def observation_features(self) -> dict[str, type]:
+        """``<joint>.pos`` for the 27 spec joints (rad, m for the slides), each a float."""
         return dict.fromkeys(KEYS, float)
 
     @cached_property
     def action_features(self) -> dict[str, type]:
+        """``<joint>.pos`` for the 27 spec joints: position targets (rad, m for the slides)."""
         return dict.fromkeys(KEYS, float)
 
     # --- calibration (Handroid's file format, not lerobot's MotorCalibration) ------------------
@@ -72,6 +74,8 @@ class Handroid(Robot):
 
     @property
     def is_calibrated(self) -> bool:
+        """Whether a calibration is at hand: ``nominal``, a file given in the config, or the one
+        loaded from lerobot's calibration file."""
         return self._calibration() is not None
 
     def calibrate(self) -> None:
@@ -92,9 +96,13 @@ class Handroid(Robot):
 
     @property
     def is_connected(self) -> bool:
+        """Whether the Dynamixel backend is open."""
         return self.robot is not None
 
     def connect(self, calibrate: bool = True) -> None:
+        """Open the Dynamixel backend on the configured port (the robot's own connect: checks,
+        configuration, torque on); without a calibration, run :meth:`calibrate` first, or raise
+        :class:`HandroidError` when ``calibrate`` is False."""
         from envs.dynamixel_robot import DynamixelConfig, DynamixelRobot
 
         if self.is_connected:
@@ -123,6 +131,7 @@ class Handroid(Robot):
         """Done at connect (operating modes, limits, gains, profile velocity, watchdog)."""
 
     def disconnect(self) -> None:
+        """Close the backend: torque off, port closed (nothing if not connected)."""
         if self.robot is not None:
             self.robot.close()  # torque off
             self.robot = None
@@ -135,10 +144,13 @@ class Handroid(Robot):
         return self.robot
 
     def get_observation(self) -> dict[str, float]:
+        """The 27 joint positions of the latest state read, keyed ``<joint>.pos`` (rad / m)."""
         state = self._require().read_state()
         return dict(zip(KEYS, (float(v) for v in state.position), strict=True))
 
     def send_action(self, action: dict[str, float]) -> dict[str, float]:
+        """Run one control period towards ``action`` (``<joint>.pos``, rad / m; a joint left out
+        keeps its last target); returns the targets actually sent, after the safety clamps."""
         robot = self._require()
         unknown = sorted(set(action) - set(KEYS))
         if unknown:

@@ -33,21 +33,26 @@ class HandroidKeyframes(Teleoperator):
 
     @cached_property
     def action_features(self) -> dict[str, type]:
+        """``<joint>.pos`` for the 27 spec joints: position targets (rad, m for the slides)."""
         return dict.fromkeys(KEYS, float)
 
     @cached_property
     def feedback_features(self) -> dict[str, type]:
+        """None: the teleoperator takes no feedback."""
         return {}
 
     @property
     def is_connected(self) -> bool:
+        """Whether the keyframe file is loaded."""
         return self._q is not None
 
     @property
     def is_calibrated(self) -> bool:
+        """Always True: a keyframe file needs no calibration."""
         return True
 
     def connect(self, calibrate: bool = True) -> None:
+        """Load the keyframe file and its dense trajectory; the clock starts at the first action."""
         from recorders.keyframes import KeyframeMotion, dense_trajectory
 
         motion = KeyframeMotion.load(self.config.file)
@@ -61,6 +66,8 @@ class HandroidKeyframes(Teleoperator):
         """Nothing to configure."""
 
     def get_action(self) -> dict[str, float]:
+        """The trajectory's frame at the time since the first call (looped when configured), keyed
+        ``<joint>.pos`` (rad / m); raises :class:`HandroidError` before :meth:`connect`."""
         if self._q is None:
             from handroid_data.errors import HandroidError
 
@@ -79,4 +86,5 @@ class HandroidKeyframes(Teleoperator):
         """No feedback channel."""
 
     def disconnect(self) -> None:
+        """Drop the loaded trajectory."""
         self._q = None
