@@ -54,6 +54,8 @@ class ConversionReport:
     filled: dict[str, int] = field(default_factory=dict)
 
     def summary(self) -> str:
+        """The report as one line: episodes, frames, skipped, the output root (or nothing
+        written) and the episodes read without a ``handroid`` record."""
         where = str(self.root) if self.written else f"{self.root} (nothing written)"
         line = (
             f"converted {self.episodes} episodes, {self.frames} frames, "

@@ -82,6 +82,8 @@ class StreamLayout:
 
     @classmethod
     def of(cls, reader: EpisodeReader) -> StreamLayout:
+        """The layout of the recording ``reader`` holds; raises :class:`EpisodeSkipped` when only
+        one of the two arm topics is present."""
         has = reader.topics.keys()
         arm_topics = [t for t in (tp.ARM_JOINT_STATES, tp.ARM_JOINT_COMMANDS) if t in has]
         if len(arm_topics) == 1:
@@ -150,6 +152,7 @@ class EpisodeFrames:
 
     @property
     def n_frames(self) -> int:
+        """Number of frames T in the episode."""
         return len(self.frames[STATE])
 
 

@@ -74,6 +74,7 @@ class EpisodeMetadata:
         }
 
     def to_dict(self) -> dict[str, Any]:
+        """The metadata as the ``handroid`` record's JSON object (every field, ``None`` kept)."""
         return {
             "spec_version": self.spec_version,
             "software_version": self.software_version,

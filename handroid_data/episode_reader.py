@@ -192,6 +192,7 @@ class EpisodeReader:
         return f.t_ns, f.fields["quat_wxyz"], f.fields["angular_velocity"], f.fields["linear_acceleration"]
 
     def imu_names(self) -> list[str]:
+        """Names of the IMUs recorded (the ``NAME`` of each ``/imu/NAME`` topic)."""
         return [t[len(tp.IMU_PREFIX) :] for t in self._streams if t.startswith(tp.IMU_PREFIX)]
 
     def frame_ids(self, topic: str) -> np.ndarray:

@@ -53,6 +53,7 @@ class ChunkHeader:
 
     @property
     def cut(self) -> bool:
+        """Whether the file ends inside the chunk (fewer bytes stored than ``stored_size``)."""
         return len(self.stored) < self.stored_size
 
 

@@ -50,6 +50,7 @@ class RecoveryResult:
 
     @property
     def status(self) -> RecoveryStatus:
+        """Nothing read (no message kept), nothing lost, or some lost: the command's exit status."""
         if not self.kept:
             return RecoveryStatus.NOTHING_READ
         return RecoveryStatus.NOTHING_LOST if self.loss.nothing_lost else RecoveryStatus.SOME_LOST

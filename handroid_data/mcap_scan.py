@@ -135,10 +135,12 @@ class LossReport:
 
     @property
     def truncated(self) -> bool:
+        """Whether the file lacks its summary, footer or closing magic."""
         return not self.complete
 
     @property
     def lost_bytes(self) -> int:
+        """Bytes in the damaged regions, all together."""
         return sum(d.length for d in self.damaged)
 
     @property
@@ -148,6 +150,8 @@ class LossReport:
         return not self.damaged and not any(self.lost_messages.values())
 
     def describe(self) -> str:
+        """The report as lines of text: completeness and size, each damaged region, the messages
+        lost and kept unverified per topic, or ``nothing lost``."""
         lines = [
             f"{'complete' if self.complete else 'truncated (no summary/footer)'}, {self.file_size} bytes"
         ]
@@ -177,6 +181,7 @@ class McapScan:
     loss: LossReport = field(default_factory=LossReport)
 
     def topic_counts(self) -> dict[str, int]:
+        """Messages read per topic (messages whose channel is unknown are not counted)."""
         counts: dict[str, int] = {}
         for m in self.messages:
             ch = self.channels.get(m.channel_id)

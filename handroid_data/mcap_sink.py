@@ -74,9 +74,12 @@ class McapSink:
         self._thread.start()
 
     def register(self, topic: str, schema: MessageSchema, builder: Builder) -> None:
+        """Declare ``topic``'s schema and the builder that makes its messages from ``(t_ns, *args)``."""
         self._topics[topic] = (schema, builder)
 
     def put(self, topic: str, t_ns: int, args: tuple[Any, ...]) -> None:
+        """Queue one message on ``topic`` at ``t_ns`` (ns), built from ``args`` by the background
+        thread; returns at once."""
         self._queue.put((topic, t_ns, args))
 
     @property

@@ -96,6 +96,7 @@ class ReferenceMotion:
 
     @property
     def num_frames(self) -> int:
+        """Number of frames T."""
         return int(self.joint_pos.shape[0])
 
     @property
@@ -126,6 +127,8 @@ class ReferenceMotion:
         )
 
     def body_index(self, name: str) -> int:
+        """Index of body ``name`` in ``body_names``; raises :class:`ReferenceMotionError` listing
+        the bodies if it is not tracked."""
         try:
             return self.body_names.index(name)
         except ValueError:

@@ -43,6 +43,8 @@ class Rosbag2Info:
     problem: str | None = None  # why ``serialized_metadata`` could not be read, if it could not
 
     def describe(self) -> str:
+        """The record as one line: ROS distro, start and duration (s), message count, each topic
+        (type, count) and any problem found reading it."""
         parts = [f"ROS {self.ros_distro}" if self.ros_distro else "ROS distro not stated"]
         if self.start_ns is not None:
             parts.append(f"start {self.start_ns / 1e9:.3f} s since the epoch")

@@ -130,6 +130,7 @@ class Module:
 
     @property
     def number(self) -> int:
+        """The module's number, 1 for ``"I"`` to 7 for ``"VII"``."""
         return ("I", "II", "III", "IV", "V", "VI", "VII").index(self.numeral) + 1
 
 
@@ -173,6 +174,7 @@ class Joint:
 
     @property
     def actuator_model(self) -> ActuatorModel:
+        """The simulated servo model of the joint's actuator (:data:`ACTUATORS`)."""
         return ACTUATORS[self.actuator]
 
     @property
@@ -189,6 +191,8 @@ class Joint:
         )
 
     def to_dict(self) -> dict[str, Any]:
+        """The joint as it appears in the spec JSON: limits (rad / m), defaults and roles per
+        embodiment, servo ID and direction, and the drive in joint units."""
         d = self.drive
         return {
             "number": self.number,
@@ -246,6 +250,7 @@ class RobotSpec:
 
     @cached_property
     def joint_names(self) -> tuple[str, ...]:
+        """The 27 joint names in spec order."""
         return tuple(j.name for j in self.joints)
 
     @cached_property
@@ -260,9 +265,11 @@ class RobotSpec:
             raise SpecError(f"unknown joint {name!r}; expected one of {list(self.joint_names)}") from None
 
     def joint(self, name: str) -> Joint:
+        """Joint ``name``; raises :class:`SpecError` for an unknown name."""
         return self.joints[self.index(name)]
 
     def embodiment(self, name: str) -> Embodiment:
+        """Embodiment ``name`` ("hand" or "humanoid"); raises :class:`SpecError` for another name."""
         try:
             return self.embodiments[str(name)]
         except KeyError:
@@ -276,6 +283,7 @@ class RobotSpec:
         return tuple(j.default[str(embodiment)] for j in self.joints)
 
     def joints_of_module(self, numeral: str) -> tuple[Joint, ...]:
+        """The joints whose servo sits in module ``numeral`` ("I" .. "VII"), spec order."""
         return tuple(j for j in self.joints if j.module == numeral)
 
     def check_joint_names(self, names: list[str] | tuple[str, ...], where: str) -> None:
@@ -287,6 +295,8 @@ class RobotSpec:
             )
 
     def to_dict(self) -> dict[str, Any]:
+        """The whole spec as a JSON-ready dict: version, mass (kg), height, slide travel and pinion
+        radius (m), modules, actuators, embodiments and joints."""
         return {
             "version": self.version,
             "total_mass": self.total_mass,
@@ -304,6 +314,7 @@ class RobotSpec:
         }
 
     def to_json(self) -> str:
+        """:meth:`to_dict` as indented JSON text."""
         return json.dumps(self.to_dict(), indent=2)
 
 

@@ -85,6 +85,7 @@ class MessageSchema:
 
     @property
     def data(self) -> bytes:
+        """The schema text as UTF-8 bytes, as an MCAP schema record stores it."""
         return self.text.encode()
 
 

@@ -103,14 +103,18 @@ class AvpSource(HandSource):
             self.frames_received += 1
 
     def poll(self, now: float) -> OperatorFrame | None:
+        """The newest frame received (``None`` before the first); ``now`` is not needed, the
+        stream is live."""
         with self._lock:
             return self._latest
 
     @property
     def connected(self) -> bool:
+        """Whether the gRPC stream to the Vision Pro is up now."""
         return self._connected
 
     def close(self) -> None:
+        """Stop the stream thread: cancel the gRPC call and wait up to 2 s for the thread."""
         self._stop.set()
         if self._call is not None:
             self._call.cancel()

@@ -277,6 +277,9 @@ class GraspScript:
         return start, self.flange_rot, 2.0
 
     def __call__(self, t: float) -> OperatorCommand:
+        """The operator at ``t`` (s): the wrist pose (4, 4; m, operator world), moved and turned
+        from its start as the planned flange is from home, and the keypoints (21, 3; m, wrist
+        frame) that retarget to the planned hand pose."""
         pos, rot, progress = self.flange_target(t)
         home_pos, home_rot = self._home_flange
         wrist = np.eye(4)  # the operator's wrist moves as the flange should (R_bo = identity)

@@ -58,9 +58,11 @@ class KeyframeEditor:
 
     @property
     def url(self) -> str:
+        """The page's address, ``http://host:port``."""
         return f"http://{self.server.get_host()}:{self.server.get_port()}"
 
     def stop(self) -> None:
+        """Stop playback (waiting up to 2 s for its thread) and the Viser server."""
         self._stop_playing.set()
         if self._player is not None:
             self._player.join(timeout=2.0)

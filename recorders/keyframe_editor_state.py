@@ -57,6 +57,8 @@ class KeyframeEditorState:
         self.pose[i] = float(np.clip(value, joint.lower, joint.upper))
 
     def set_pose(self, q: np.ndarray) -> None:
+        """Set the slider pose to ``q`` (27,; rad / m), clipped to the spec's limits; raises
+        :class:`KeyframeError` for another shape."""
         q = np.asarray(q, dtype=float)
         if q.shape != (len(SPEC.joints),):
             raise KeyframeError(f"set_pose: q: expected shape ({len(SPEC.joints)},), got {q.shape}")
@@ -190,18 +192,24 @@ class KeyframeEditorState:
         self.motion = kf.set_interval(self.motion, index, seconds)
 
     def scale_timing(self, first: int, last: int, factor: float) -> None:
+        """Scale the intervals between entries ``first .. last`` by ``factor``
+        (:func:`recorders.keyframes.scale_timing`)."""
         self.motion = kf.scale_timing(self.motion, first, last, factor)
 
     def set_rate(self, rate_hz: float) -> None:
+        """Set the rate the motion is sampled at into a dense trajectory, Hz."""
         self.motion = replace(self.motion, rate_hz=float(rate_hz))
 
     def add_cycle(self, first: int, last: int, repeat: int) -> None:
+        """Add a cycle: entries ``first .. last`` (inclusive) played ``repeat`` times in all; the
+        cycles stay sorted by their first entry."""
         cycles = sorted(
             (*self.motion.cycles, Cycle(int(first), int(last), int(repeat))), key=lambda c: c.start
         )
         self.motion = replace(self.motion, cycles=tuple(cycles))
 
     def remove_cycles(self) -> None:
+        """Remove every cycle."""
         self.motion = replace(self.motion, cycles=())
 
     def set_embodiment(self, embodiment: str) -> None:
@@ -214,6 +222,7 @@ class KeyframeEditorState:
     # --- the interpolated motion ----------------------------------------------------------------
 
     def duration(self) -> float:
+        """Time of the last arrival, s, cycles unrolled (0 for an empty sequence)."""
         return kf.duration(self.motion)
 
     def pose_at(self, t: float) -> np.ndarray:
@@ -236,6 +245,8 @@ class KeyframeEditorState:
     # --- files and labels ------------------------------------------------------------------------
 
     def save(self, path: str | os.PathLike[str] | None = None) -> Path:
+        """Write the motion to ``path`` (default: the file it came from) and make that its file;
+        returns the path. Raises :class:`KeyframeError` when there is no path at all."""
         target = Path(path) if path is not None else self.path
         if target is None:
             raise KeyframeError("save: path: expected a file name, got none")
@@ -243,6 +254,8 @@ class KeyframeEditorState:
         return self.path
 
     def load(self, path: str | os.PathLike[str]) -> None:
+        """Replace the motion with the file at ``path``; the first entry is selected (its pose on
+        the sliders), or, for an empty sequence, the default pose."""
         self.motion = KeyframeMotion.load(path)
         self.path = Path(path)
         self.selected = None

@@ -59,9 +59,12 @@ class PlaybackSummary:
 
     @property
     def upright(self) -> bool:
+        """Whether no tick broke the upright criterion."""
         return self.fell_at_s is None
 
     def line(self) -> str:
+        """The summary as one line: ticks, rate and duration, tracking RMS and, for the humanoid,
+        the largest tilt, the hip's lowest height and travel, and the verdict."""
         text = (
             f"{self.ticks} ticks at {self.rate_hz:g} Hz ({self.duration_s:.2f} s); "
             f"joint tracking RMS {self.tracking_rms:.3f}"
@@ -114,6 +117,9 @@ class UprightMonitor:
         return None if xy is None else float(np.linalg.norm(xy - self.start_xy))
 
     def update(self, state: RobotState) -> None:
+        """Take one tick's state: the torso tilt (deg, torso IMU), the hip height where the
+        simulator gives it, and the time of the first tick that breaks the criterion (humanoid
+        only)."""
         if not self.applies:
             return
         tilt = tilt_deg(state.imu["torso"].quat) if "torso" in state.imu else 0.0

@@ -110,4 +110,5 @@ class RobotView:
             self.show(self.qpos_for(q))
 
     def remove(self) -> None:
+        """Clear the server's scene (``scene.reset``), this robot's nodes included."""
         self.server.scene.reset()

@@ -101,6 +101,7 @@ class KeyframeMotion:
 
     @property
     def names(self) -> list[str]:
+        """Names of the keyframes, in file order."""
         return [k.name for k in self.keyframes]
 
     @property
@@ -109,6 +110,7 @@ class KeyframeMotion:
         return np.array([e.t for e in self.sequence], dtype=float)
 
     def to_dict(self) -> dict[str, Any]:
+        """The motion as the file's JSON object (``handroid.keyframes/1``, the module docstring)."""
         rate: float | int = int(self.rate_hz) if float(self.rate_hz).is_integer() else self.rate_hz
         return {
             "format": FORMAT,

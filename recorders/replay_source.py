@@ -43,6 +43,8 @@ class ReplaySource(HandSource):
         return float(self.t[-1])
 
     def poll(self, now: float) -> OperatorFrame | None:
+        """The last sample at or before ``now`` (s since the first sample), or ``None`` before
+        it; a non-finite sample comes back as a frame with ``valid=False``."""
         k = int(np.searchsorted(self.t, now + 1e-6, side="right")) - 1  # 1 us: float tick times
         if k < 0:
             return None
@@ -51,6 +53,7 @@ class ReplaySource(HandSource):
 
     @property
     def finished(self) -> bool:
+        """Whether the last sample has been returned."""
         return self._last >= len(self.t) - 1
 
 

@@ -99,6 +99,9 @@ class SyntheticOperator(HandSource):
         self._now = 0.0
 
     def poll(self, now: float) -> OperatorFrame | None:
+        """The script's frame at ``now`` (s) rounded down to the ``1 / rate`` grid (held at
+        ``duration``): keypoints (21, 3; m, wrist frame) plus Gaussian noise of ``noise`` m, and
+        the wrist pose (4, 4)."""
         self._now = now
         t = np.floor(now * self.rate + 1e-9) / self.rate
         if self.duration is not None:
@@ -114,4 +117,5 @@ class SyntheticOperator(HandSource):
 
     @property
     def finished(self) -> bool:
+        """Whether a finite script has been polled at or past its ``duration``."""
         return self.duration is not None and self._now >= self.duration

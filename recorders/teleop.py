@@ -67,6 +67,10 @@ class TeleopStats:
     wall_s: float = 0.0
 
     def summary(self) -> dict[str, float]:
+        """The run's figures as a JSON-ready dict: counters, median and p99 of the retargeting
+        and tick times (ms), mean residual per keypoint group (mm), pinch ticks and ticks per s
+        (NaN where nothing was measured)."""
+
         def pct(values: list[float], q: float) -> float:
             return float(np.percentile(values, q)) if values else float("nan")
 
@@ -90,6 +94,7 @@ class TeleopStats:
         }
 
     def line(self) -> str:
+        """:meth:`summary` as the one line the CLI prints."""
         s = self.summary()
         return (
             f"{s['ticks']} ticks ({s['ticks_per_s']:.0f}/s), {s['late_ticks']} late, {s['held_ticks']} held "

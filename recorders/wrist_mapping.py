@@ -30,6 +30,7 @@ class Workspace:
     upper: tuple[float, float, float] = (0.75, 0.45, 0.80)
 
     def clip(self, p: np.ndarray) -> np.ndarray:
+        """``p`` (3,; m, arm base frame) clipped into the box."""
         return np.clip(p, self.lower, self.upper)
 
 
@@ -58,6 +59,7 @@ class WristMapper:
 
     @property
     def engaged(self) -> bool:
+        """Whether :meth:`engage` has recorded the reference wrist and flange poses."""
         return self._w0 is not None
 
     def engage(self, wrist: np.ndarray, arm_q: np.ndarray) -> None:

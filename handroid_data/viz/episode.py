@@ -89,6 +89,7 @@ class VizEpisode:
 
     @property
     def duration(self) -> float:
+        """Time from the first to the last joint-state sample, s (0 without samples)."""
         return float(self.joints.t[-1] - self.joints.t[0]) if self.n_frames else 0.0
 
 

@@ -110,6 +110,8 @@ class VizReport:
     recording: rr.RecordingStream | None = None
 
     def summary(self) -> str:
+        """The report as one line: episodes and robot frames logged, and where they went (file,
+        server or viewer)."""
         frames = sum(e.n_frames for e in self.episodes)
         where = [str(self.saved)] if self.saved else []
         where += [self.server_uri] if self.server_uri else []
