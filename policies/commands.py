@@ -41,9 +41,12 @@ class CommandSource:
         self.low, self.high = np.asarray(low, float), np.asarray(high, float)
 
     def poll(self, t: float) -> np.ndarray:
+        """The command (3,: vx, vy in m/s, yaw rate in rad/s, heading frame) in force at ``t`` s
+        since the start; each source implements it."""
         raise NotImplementedError
 
     def clip(self, command: np.ndarray) -> np.ndarray:
+        """``command`` (3,) clipped to the trained ranges ``low`` .. ``high``."""
         return np.clip(command, self.low, self.high)
 
     def close(self) -> None:  # noqa: B027 - optional hook
@@ -68,6 +71,8 @@ class FileCommands(CommandSource):
         self.rows = _read_rows(self.path)
 
     def poll(self, t: float) -> np.ndarray:
+        """The row in force at ``t`` s (the last row starting at or before it; the first before
+        that), clipped; sets :attr:`finished` from the last row's time on."""
         times = self.rows[:, 0]
         k = int(np.searchsorted(times, t, side="right")) - 1
         self.finished = t >= times[-1]
@@ -132,6 +137,8 @@ class KeyboardCommands(CommandSource):
             tty.setcbreak(self.stream.fileno())
 
     def poll(self, t: float) -> np.ndarray:
+        """Apply the keys pressed since the last call (each steps one axis; space stops) and
+        return the command (3,) clipped to the trained ranges: m/s, m/s, rad/s."""
         import select
 
         while select.select([self.stream], [], [], 0)[0]:
@@ -147,6 +154,7 @@ class KeyboardCommands(CommandSource):
         return self.command.copy()
 
     def close(self) -> None:
+        """Restore the terminal's saved mode (nothing if already restored)."""
         if self._saved is not None:
             import termios
 
@@ -170,6 +178,8 @@ class GamepadCommands(CommandSource):
         self.unit = np.zeros(3)  # -1 .. 1 per command
 
     def poll(self, t: float) -> np.ndarray:
+        """Read the pending stick events and return the command (3,): each axis's deflection
+        scaled to the end of its trained range on that side (m/s, m/s, rad/s)."""
         while True:
             try:
                 data = os.read(self.fd, 8)
@@ -185,6 +195,7 @@ class GamepadCommands(CommandSource):
         return self.clip(self.unit * scale)
 
     def close(self) -> None:
+        """Close the joystick device."""
         os.close(self.fd)
 
 

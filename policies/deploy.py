@@ -58,6 +58,8 @@ class LoadedPolicy:
         return self.kind in ("velocity", "student")
 
     def start_pose(self) -> np.ndarray:
+        """The pose (27, rad / m) the run ramps to first: the reference's first frame for a
+        tracking policy, else the embodiment's default pose."""
         if self.kind == "tracking":
             return np.array(self.policy.motion.joint_pos[0])
         return np.array(SPEC.default_pose(self.embodiment))
@@ -114,6 +116,9 @@ class RunStats:
     max_tilt_deg: float = 0.0  # torso z axis from world up (torso IMU)
 
     def summary(self) -> dict:
+        """The run as a JSON-ready dict: ticks, late ticks and the worst lateness (s), the rate
+        (Hz), tick intervals (median, p99, max; ms), what ended it, wall time (s) and the largest
+        torso tilt (deg)."""
         iv = np.array(self.intervals) if self.intervals else np.zeros(1)
         return {
             "ticks": self.ticks,
@@ -129,6 +134,7 @@ class RunStats:
         }
 
     def line(self) -> str:
+        """:meth:`summary` as the one line ``handroid run`` prints."""
         s = self.summary()
         return (
             f"{s['ticks']} ticks at {s['rate_hz']:.1f} Hz over {s['wall_s']:.1f} s, "

@@ -39,10 +39,13 @@ class EvalResult:
 
     @property
     def average(self) -> float:
+        """Success rate over all trials of all objects, 0..1 (0 without trials)."""
         wins = sum(s for s, _ in self.counts.values())
         return wins / max(1, sum(n for _, n in self.counts.values()))
 
     def to_dict(self) -> dict:
+        """The result as the JSON ``handroid eval grasp`` writes: per object successes and trials,
+        and the average (4 decimals)."""
         return {
             "policy": self.policy,
             "seed": self.seed,

@@ -145,6 +145,7 @@ class TrainSummary:
     out: Path
 
     def line(self) -> str:
+        """The summary as the one line the training CLI prints at its end."""
         return (
             f"trained {self.iterations} iterations ({self.env_steps / 1e6:.1f} M env steps) in "
             f"{self.seconds / 60:.1f} min: episode return {self.episode_return:.3f}, "

@@ -52,6 +52,8 @@ class ServoDemands:
         )
 
     def line(self) -> str:
+        """The worst joint speed and torque demands (:meth:`worst`) as one line, in % of the
+        limits."""
         js, s, jt, t = self.worst()
         torque = f"{t:.0%} of" if t < 10.0 else "over 10 times"
         return (

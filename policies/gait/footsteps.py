@@ -47,6 +47,7 @@ class Side(StrEnum):
 
     @property
     def other(self) -> Side:
+        """The other foot."""
         return Side.RIGHT if self is Side.LEFT else Side.LEFT
 
 
@@ -60,6 +61,7 @@ class Footstep:
 
     @property
     def xy(self) -> np.ndarray:
+        """``position`` as a float array (2,), m."""
         return np.asarray(self.position, dtype=float)
 
 
@@ -112,9 +114,11 @@ class Phase:
 
     @property
     def duration(self) -> float:
+        """``end - start``, s."""
         return self.end - self.start
 
     def foot(self, side: Side) -> Footstep:
+        """Where foot ``side`` is at the end of the phase."""
         return self.left if side is Side.LEFT else self.right
 
 
@@ -128,6 +132,7 @@ class ContactSchedule:
 
     @property
     def duration(self) -> float:
+        """End of the last phase, s."""
         return self.phases[-1].end
 
     def phase_at(self, t: float) -> int:

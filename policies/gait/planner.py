@@ -97,6 +97,7 @@ class StandingPose:
 
     @property
     def com_height(self) -> float:
+        """Height of the CoM above the ground (the soles), m."""
         return float(self.com[2] - self.ground_z)
 
 
@@ -147,6 +148,7 @@ class GaitPlan:
 
     @property
     def fps(self) -> float:
+        """The frame rate of the plan, 1/s (``params.fps``)."""
         return self.params.fps
 
     @property

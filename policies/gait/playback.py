@@ -60,9 +60,12 @@ class PlaybackResult:
     max_tilt: float
 
     def to_dict(self) -> dict[str, float | bool | None]:
+        """The figures as a JSON-ready dict, keyed by field name."""
         return asdict(self)
 
     def line(self) -> str:
+        """The figures as one line: distance, fall, turn (deg), RMS errors (rad, mm) and the
+        largest tilt (deg)."""
         fall = (
             f"fell after {self.time_to_fall:.2f} s" if self.fell else f"did not fall ({self.simulated:.2f} s)"
         )
@@ -184,9 +187,12 @@ class RobotPlaybackResult:
     fell: bool | None  # tilt past 45 deg (None without an IMU)
 
     def to_dict(self) -> dict:
+        """The figures as a JSON-ready dict, keyed by field name."""
         return asdict(self)
 
     def line(self) -> str:
+        """The figures as one line: frames, simulated time (s), RMS joint errors (rad) and, with an
+        IMU, the largest tilt (deg) and whether it fell."""
         tilt = "no IMU" if self.max_tilt is None else f"max tilt {math.degrees(self.max_tilt):.1f} deg"
         fall = "" if self.fell is None else ("; FELL" if self.fell else "; stayed upright")
         return (

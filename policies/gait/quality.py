@@ -66,9 +66,12 @@ class PlanReport:
     distance: float
 
     def to_dict(self) -> dict[str, float]:
+        """The figures as a JSON-ready dict, keyed by field name."""
         return asdict(self)
 
     def line(self) -> str:
+        """The figures as one line: frames, duration, travel, ZMP margins, CoM error, stance slip
+        and swing error (mm) and the joint-limit excess."""
         return (
             f"{self.frames} frames ({self.duration:.2f} s), anchor travels {self.distance:.3f} m; "
             f"ZMP margin {self.zmp_margin * 1e3:.1f} mm (desired {self.desired_zmp_margin * 1e3:.1f} mm, "

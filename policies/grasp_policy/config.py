@@ -210,10 +210,13 @@ class GraspPolicyConfig:
         return self.action_dim + (FLANGE_DIM - ARM_DOF if self.action_space == "flange" else 0)
 
     def to_dict(self) -> dict[str, Any]:
+        """The config as a JSON-ready dict (tuples become lists in JSON)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> GraspPolicyConfig:
+        """The config saved by :meth:`to_dict`; fields a checkpoint predates take their old
+        behaviour; raises :class:`GraspConfigError` for an unknown field."""
         # checkpoints saved before a field existed: its old behaviour ("relative_actions" was removed)
         saved = {k: v for k, v in data.items() if k != "relative_actions"}
         old = {

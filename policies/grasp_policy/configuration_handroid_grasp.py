@@ -71,12 +71,16 @@ class HandroidGraspDiffusionConfig(PreTrainedConfig):
         return make_config(self.preset, **overrides)
 
     def get_optimizer_preset(self) -> AdamWConfig:
+        """AdamW at ``optimizer_lr`` with ``optimizer_weight_decay``."""
         return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
 
     def get_scheduler_preset(self) -> DiffuserSchedulerConfig:
+        """Cosine learning-rate schedule after ``scheduler_warmup_steps`` of warm-up."""
         return DiffuserSchedulerConfig(name="cosine", num_warmup_steps=self.scheduler_warmup_steps)
 
     def validate_features(self) -> None:
+        """Raise :class:`GraspConfigError` unless the inputs hold ``observation.state`` and an
+        ``observation.point_cloud`` of shape (N, 3)."""
         for key in (STATE, POINT_CLOUD):
             if key not in self.input_features:
                 raise GraspConfigError(
@@ -88,12 +92,17 @@ class HandroidGraspDiffusionConfig(PreTrainedConfig):
 
     @property
     def observation_delta_indices(self) -> list[int]:
+        """Observation frames relative to the current one: the ``n_obs_steps`` latest,
+        ``1 - n_obs_steps`` .. 0."""
         return list(range(1 - self.n_obs_steps, 1))
 
     @property
     def action_delta_indices(self) -> list[int]:
+        """Action frames relative to the current one: ``horizon`` frames from the oldest
+        observation's on."""
         return list(range(1 - self.n_obs_steps, 1 - self.n_obs_steps + self.horizon))
 
     @property
     def reward_delta_indices(self) -> None:
+        """None: the policy uses no reward."""
         return None

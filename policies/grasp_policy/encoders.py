@@ -111,6 +111,7 @@ class PointNet2Encoder(nn.Module):
         self.out_dim = cfg.cloud_feature_dim
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
+        """Cloud feature ``(B, out_dim)`` from centred, scaled points ``(B, N, 3)``."""
         xyz, feats = points, None
         for stage in self.stages:
             xyz, feats = stage(xyz, feats)
@@ -129,6 +130,7 @@ class PointNetEncoder(nn.Module):
         self.out_dim = cfg.cloud_feature_dim
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
+        """Cloud feature ``(B, out_dim)`` from centred, scaled points ``(B, N, 3)``."""
         return self.head(self.mlp(points).amax(dim=1))
 
 
@@ -147,6 +149,7 @@ class ProprioEncoder(nn.Module):
         self.out_dim = cfg.proprio_feature_dim
 
     def forward(self, states: torch.Tensor) -> torch.Tensor:
+        """Proprioceptive feature ``(B, out_dim)`` from the history ``(B, n_obs, net_state_dim)``."""
         return self.net(states.flatten(1))
 
 

@@ -27,6 +27,7 @@ class TemporalEnsembler:
         self.chunks: deque[tuple[int, np.ndarray]] = deque()
 
     def reset(self) -> None:
+        """Forget every chunk (call at an episode's start)."""
         self.chunks.clear()
 
     def add(self, step: int, chunk: np.ndarray) -> None:

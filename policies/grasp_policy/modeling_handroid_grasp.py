@@ -40,6 +40,7 @@ class HandroidGraspDiffusionPolicy(PreTrainedPolicy):
         self.reset()
 
     def get_optim_params(self) -> dict:
+        """The policy's parameters, for lerobot's optimizer."""
         return self.parameters()
 
     def reset(self) -> None:

@@ -49,6 +49,8 @@ class MinMaxNormalizer(nn.Module):
         self.register_buffer("action_max", torch.ones(action_dim))
 
     def set_stats(self, stats: dict[str, dict[str, np.ndarray]]) -> None:
+        """Copy ``{STATE, ACTION: {"min", "max"}}`` (from :func:`widened_stats`) into the buffers;
+        raises :class:`StatsError` for a shape that does not fit."""
         for key, name in ((STATE, "state"), (ACTION, "action")):
             for bound in ("min", "max"):
                 buf = getattr(self, f"{name}_{bound}")
@@ -60,10 +62,13 @@ class MinMaxNormalizer(nn.Module):
                 buf.copy_(value)
 
     def normalize_state(self, x: torch.Tensor) -> torch.Tensor:
+        """States (rad / m, ``(..., state_dim)``) mapped to [-1, 1] over the state ranges."""
         return 2 * (x - self.state_min) / (self.state_max - self.state_min) - 1
 
     def normalize_action(self, x: torch.Tensor) -> torch.Tensor:
+        """Actions (rad / m, ``(..., action_dim)``) mapped to [-1, 1] over the action ranges."""
         return 2 * (x - self.action_min) / (self.action_max - self.action_min) - 1
 
     def unnormalize_action(self, x: torch.Tensor) -> torch.Tensor:
+        """Normalised actions in [-1, 1] mapped back to joint units (rad / m)."""
         return (x + 1) / 2 * (self.action_max - self.action_min) + self.action_min

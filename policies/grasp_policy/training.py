@@ -59,6 +59,8 @@ class TrainSummary:
     out: Path
 
     def line(self) -> str:
+        """The summary as the CLI's one line: steps, seconds, frames and episodes, first and final
+        loss, and the output folder."""
         return (
             f"trained {self.steps} steps in {self.seconds:.0f} s on {self.frames} frames of {self.episodes} "
             f"episodes: loss {self.first_loss:.4f} -> {self.final_loss:.4f}; wrote {self.out}"

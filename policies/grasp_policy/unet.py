@@ -19,6 +19,7 @@ class SinusoidalStepEmbedding(nn.Module):
         self.dim = dim
 
     def forward(self, step: torch.Tensor) -> torch.Tensor:
+        """Embedding ``(B, dim)`` of the diffusion steps ``(B,)``: sines then cosines."""
         half = self.dim // 2
         freqs = torch.exp(-math.log(10000.0) * torch.arange(half, device=step.device) / max(1, half - 1))
         arg = step.float()[:, None] * freqs[None, :]
@@ -35,6 +36,7 @@ class ConvBlock(nn.Module):
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``(B, c_out, T)`` from ``(B, c_in, T)``."""
         return self.net(x)
 
 
@@ -50,6 +52,8 @@ class FiLMResidualBlock(nn.Module):
         self.c_out = c_out
 
     def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+        """The block's output ``(B, c_out, T)`` for ``x`` ``(B, c_in, T)``: FiLM-modulated by
+        ``cond`` ``(B, cond_dim)``, plus the skip path."""
         scale, bias = self.film(cond)[:, :, None].chunk(2, dim=1)
         h = self.block1(x) * (1 + scale) + bias
         return self.block2(h) + self.skip(x)

@@ -54,6 +54,7 @@ class EpisodeResult:
         return float(self.times[-1])
 
     def figures(self) -> dict:
+        """The episode's figures as a JSON-ready dict, with ``tracked_s`` and without the traces."""
         d = asdict(self)
         d["tracked_s"] = self.tracked_s
         for k in ("times", "joint_pos", "anchor_path"):

@@ -43,6 +43,8 @@ class TrackingPolicy:
 
     @classmethod
     def load(cls, folder: str | Path) -> TrackingPolicy:
+        """Load a tracking policy folder (``policy.pt``, ``config.json``, ``reference.npz``);
+        raises :class:`PolicyFolderError` naming the missing file or an unreadable task."""
         folder = Path(folder)
         for name in (POLICY_FILE, CONFIG_FILE, REFERENCE_FILE):
             if not (folder / name).is_file():
@@ -60,6 +62,7 @@ class TrackingPolicy:
         )
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
+        """The action (B, A) float64, the Gaussian's mean, for ``observation`` (B, D) float32."""
         return run_actor(self.actor, observation)
 
 
@@ -79,6 +82,8 @@ class TrackingController:
         self.a_hist = np.zeros((1, HISTORY, len(policy.task.controlled)))
 
     def reset(self, state: RobotState, frame: int = 0) -> None:
+        """Start at reference frame ``frame``: the joint histories filled with ``state``'s
+        measured positions and velocities, the action history with zeros."""
         self.frame[:] = frame
         self.q_hist[:] = state.position[OBSERVED]
         self.qd_hist[:] = state.velocity[OBSERVED]
