@@ -123,6 +123,7 @@ class HumanoidVecEnv(VecEnv):
     # --- rsl-rl VecEnv -----------------------------------------------------------------
 
     def get_observations(self) -> TensorDict:
+        """The observation groups after the last step (or the first reset)."""
         return self._obs
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:

@@ -91,9 +91,11 @@ class HandroidStudentConfig(PreTrainedConfig):
         )
 
     def get_optimizer_preset(self) -> AdamConfig:
+        """Adam at ``learning_rate``, no gradient clipping (as ``handroid train distill``)."""
         return AdamConfig(lr=self.learning_rate, grad_clip_norm=0.0)
 
     def get_scheduler_preset(self) -> None:
+        """No learning-rate schedule."""
         return None
 
     def validate_features(self) -> None:
@@ -112,12 +114,15 @@ class HandroidStudentConfig(PreTrainedConfig):
 
     @property
     def observation_delta_indices(self) -> list[int]:
+        """Frames ``-history .. 0`` of every observation feature."""
         return list(range(-self.history, 1))
 
     @property
     def action_delta_indices(self) -> list[int]:
+        """The current frame's action only."""
         return [0]
 
     @property
     def reward_delta_indices(self) -> None:
+        """No reward is read."""
         return None

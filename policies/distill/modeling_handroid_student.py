@@ -108,6 +108,7 @@ class HandroidStudentPolicy(PreTrainedPolicy):
         self.fitted.fill_(True)
 
     def get_optim_params(self) -> dict:
+        """The MLP's parameters (the normalisation buffers are not trained)."""
         return self.net.parameters()
 
     def reset(self) -> None:

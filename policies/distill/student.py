@@ -300,6 +300,7 @@ class StudentController:
         self.step = 0
 
     def reset(self, state: RobotState | None = None) -> None:
+        """Forget the windows and restart the clock (an episode begins)."""
         for window in self._windows.values():
             window.clear()
         self._sent.clear()

@@ -72,9 +72,11 @@ class Controller(Protocol):
 
     command: np.ndarray
 
-    def reset(self, state: RobotState | None = None) -> None: ...
+    def reset(self, state: RobotState | None = None) -> None:
+        """Start an episode (the clock at 0, no previous action)."""
 
-    def targets(self, state: RobotState) -> np.ndarray: ...
+    def targets(self, state: RobotState) -> np.ndarray:
+        """The 27 position targets (rad / m) for ``state`` under :attr:`command`."""
 
 
 def load_controller(folder: Path) -> tuple[Controller, VelocityConfig]:

@@ -33,6 +33,7 @@ class VelocityPolicy:
 
     @classmethod
     def load(cls, folder: str | Path) -> VelocityPolicy:
+        """The policy in ``folder``; a :class:`PolicyFolderError` names what is missing."""
         folder = Path(folder)
         for name in (POLICY_FILE, CONFIG_FILE):
             if not (folder / name).is_file():
@@ -49,6 +50,7 @@ class VelocityPolicy:
         return cls(load_actor(folder / POLICY_FILE), task, folder)
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
+        """The action (B, 9) for observations (B, D) float32."""
         return run_actor(self.actor, observation)
 
 
@@ -64,10 +66,12 @@ class VelocityController:
         self.step = 0
 
     def reset(self, state: RobotState | None = None) -> None:
+        """Start an episode: no previous action, the gait clock at step 0."""
         self.action[:] = 0.0
         self.step = 0
 
     def targets(self, state: RobotState) -> np.ndarray:
+        """The 27 position targets (rad / m) for ``state``; advances the clock a period."""
         imu = state.imu["torso"]
         obs = actor_observation(
             self.policy.task,
