@@ -38,6 +38,11 @@ IMU_SITES = {"torso": "imu_torso", "m3_tip": "imu_m3_tip", "m4_tip": "imu_m4_tip
 TIP_SITES = {"I": "tip_m1", "II": "tip_m2", "III": "tip_m3", "IV": "tip_m4", "V": "tip_m5"}
 """Module -> site at the distal end of its digit: finger tip, head top, or (modules III and IV)
 the centre of the foot sole, with the foot's frame (z along the leg, up when standing)."""
+PLATE_SITE = "flange_plate"
+"""Site of the magnetic plate on the torso's back: origin on the back face, z into the torso
+(the palm normal), x toward the torso's right (-y)."""
+PLATE_QUAT = (0.5, -0.5, 0.5, -0.5)
+"""Orientation (wxyz) of :data:`PLATE_SITE` in the torso frame."""
 HIP_BODY = "m7_yaw_link"
 """The hip link (module VII): the anchor body of reference motions."""
 
@@ -188,9 +193,7 @@ def add_handroid(
         conaffinity=ENV_BIT | DISTAL_BIT,
     )
     torso.add_site(name=IMU_SITES["torso"], pos=[0, 0, 0], size=[0.005, 0, 0])
-    torso.add_site(
-        name="flange_plate", pos=[-TORSO_HALF[0], 0, 0], quat=[0.5, -0.5, 0.5, -0.5], size=[0.004, 0, 0]
-    )
+    torso.add_site(name=PLATE_SITE, pos=[-TORSO_HALF[0], 0, 0], quat=list(PLATE_QUAT), size=[0.004, 0, 0])
 
     _add_chain(torso, spec, "I", _head_links(), +1.0, TIP_SITES["I"])
 

@@ -5,6 +5,11 @@
   centre-back, z up) carrying Handroid in its hand embodiment through the electromagnetic
   flange, modelled as a weld (equality ``flange_weld``) that can be switched off and on.
 * ``hand_fixed``: the hand rooted palm-up, for in-hand manipulation.
+* ``long_horizon``: the FR3 standing on the floor (world origin = arm base, z up) holding
+  Handroid upright by its electromagnet (weld ``magnet_weld``, switched by
+  :class:`envs.flange_magnet.ElectromagneticFlange`, which attaches only within its capture
+  region), above the floor the humanoid walks on, with an obstacle, a box to push and a bottle
+  (:mod:`envs.long_horizon_scene`). Starts docked, in the hand embodiment.
 
 Each scene has a keyframe ``home`` (positions and servo targets of its natural embodiment).
 Actuators are Handroid's 27 servos in spec order, then, in ``hand_on_arm``, the arm's 7.
@@ -24,6 +29,7 @@ import numpy as np
 import assets
 from envs.handroid_body import (
     ENV_BIT,
+    PLATE_QUAT,
     ROBOT_BIT,
     TORSO,
     TORSO_HALF,
@@ -36,8 +42,13 @@ from handroid_data.errors import HandroidError
 from handroid_data.joint_addresses import qpos_address
 from handroid_data.spec import SPEC
 
-SCENES: tuple[str, ...] = ("humanoid", "hand_on_arm", "hand_fixed")
-SCENE_EMBODIMENT = {"humanoid": "humanoid", "hand_on_arm": "hand", "hand_fixed": "hand"}
+SCENES: tuple[str, ...] = ("humanoid", "hand_on_arm", "hand_fixed", "long_horizon")
+SCENE_EMBODIMENT = {
+    "humanoid": "humanoid",
+    "hand_on_arm": "hand",
+    "hand_fixed": "hand",
+    "long_horizon": "hand",
+}
 TIMESTEP = 0.002  # s, physics step
 FLANGE_PLATE = 0.012  # m, electromagnet + plate thickness between flange face and torso back
 FLANGE_WELD = "flange_weld"
@@ -182,7 +193,7 @@ def _build_hand_fixed(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
 
 
 def _build_hand_on_arm(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
-    from envs.franka import add_franka, add_franka_actuators
+    from envs.franka import add_franka
     from handroid_data.arm_spec import ARM_HOME
 
     model = _base_spec("hand_on_arm")
@@ -199,6 +210,17 @@ def _build_hand_on_arm(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
         friction=[0.8, 0.01, 0.001],
     )
     flange = add_franka(model, model.worldbody, pos=(0.0, 0.0, 0.0))
+    _add_electromagnet(flange)
+    add_handroid(model, model.worldbody, pos=(0.5, 0.0, 0.5), free=True)
+    if add_objects is not None:
+        add_objects(model)
+    _add_flange_weld(model, flange, FLANGE_WELD)
+    _add_arm_actuators_and_home(model, ARM_HOME)
+    return model
+
+
+def _add_electromagnet(flange: mujoco.MjsBody) -> None:
+    """The electromagnet on the flange face: a 60 mm disc, ``FLANGE_PLATE`` thick, no contacts."""
     flange.add_geom(
         name="electromagnet",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -209,11 +231,12 @@ def _build_hand_on_arm(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
         contype=0,
         conaffinity=0,
     )
-    add_handroid(model, model.worldbody, pos=(0.5, 0.0, 0.5), free=True)
-    if add_objects is not None:
-        add_objects(model)
+
+
+def _add_flange_weld(model: mujoco.MjSpec, flange: mujoco.MjsBody, name: str) -> None:
+    """A weld holding the torso at the mount pose (``MOUNT_POS``, ``MOUNT_QUAT``) in the flange frame."""
     weld = model.add_equality(
-        name=FLANGE_WELD,
+        name=name,
         type=mujoco.mjtEq.mjEQ_WELD,
         objtype=mujoco.mjtObj.mjOBJ_BODY,
         name1=flange.name,
@@ -225,14 +248,44 @@ def _build_hand_on_arm(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
     data[10] = 1.0  # torque scale
     weld.data = data.tolist()
     weld.solref = [0.004, 1.0]
+
+
+def _add_arm_actuators_and_home(model: mujoco.MjSpec, arm_q) -> None:
+    """Servos, arm actuators, sensors; the ``home`` key: hand pose, arm at ``arm_q``, torso on the flange."""
+    from envs.franka import add_franka_actuators
+
     add_handroid_actuators(model)
     add_franka_actuators(model)
     add_handroid_sensors(model)
     compiled = model.compile()
-    qpos, ctrl = _home_qpos(compiled, "hand", arm_q=ARM_HOME)
+    qpos, ctrl = _home_qpos(compiled, "hand", arm_q=arm_q)
     adr = qpos_address(compiled, "handroid_root")
     qpos[adr : adr + 7] = _mounted_torso_pose(compiled, qpos)
     model.add_key(name="home", qpos=qpos.tolist(), ctrl=ctrl.tolist())
+
+
+def _build_long_horizon(add_objects: SceneHook | None = None) -> mujoco.MjSpec:
+    from envs.franka import add_franka
+    from envs.long_horizon_scene import DOCK_ARM_Q, MAGNET_FACE_SITE, MAGNET_WELD, add_props
+
+    model = _base_spec("long_horizon")
+    _manipulation_contacts(model)
+    _add_floor(model, 0.0)
+    flange = add_franka(model, model.worldbody, pos=(0.0, 0.0, 0.0))
+    _add_electromagnet(flange)
+    # The face frame is the plate's frame when seated: plate (torso back) in torso x mount.
+    plate = np.zeros(9)
+    mujoco.mju_quat2Mat(plate, np.array(PLATE_QUAT))
+    face = MOUNT_MAT @ plate.reshape(3, 3)
+    flange.add_site(
+        name=MAGNET_FACE_SITE, pos=[0.0, 0.0, FLANGE_PLATE], quat=_mat2quat(face).tolist(), size=[0.004, 0, 0]
+    )
+    add_handroid(model, model.worldbody, pos=(0.5, 0.0, 0.5), free=True)
+    add_props(model)
+    if add_objects is not None:
+        add_objects(model)
+    _add_flange_weld(model, flange, MAGNET_WELD)
+    _add_arm_actuators_and_home(model, DOCK_ARM_Q)
     return model
 
 
@@ -258,7 +311,12 @@ def _mounted_torso_pose(compiled: mujoco.MjModel, qpos: np.ndarray) -> np.ndarra
     return np.concatenate([pos, quat])
 
 
-_BUILDERS = {"humanoid": _build_humanoid, "hand_on_arm": _build_hand_on_arm, "hand_fixed": _build_hand_fixed}
+_BUILDERS = {
+    "humanoid": _build_humanoid,
+    "hand_on_arm": _build_hand_on_arm,
+    "hand_fixed": _build_hand_fixed,
+    "long_horizon": _build_long_horizon,
+}
 
 
 def _check_scene(scene: str) -> None:
@@ -288,7 +346,7 @@ def _load_cached(scene: str) -> mujoco.MjModel:
 
 
 def load_model(scene: str) -> mujoco.MjModel:
-    """A fresh ``MjModel`` of ``scene`` ("humanoid", "hand_on_arm" or "hand_fixed")."""
+    """A fresh ``MjModel`` of ``scene`` (one of :data:`SCENES`)."""
     _check_scene(scene)
     return _copy(_load_cached(scene))
 
