@@ -133,11 +133,15 @@ class SimRobot(Robot):
 
     @property
     def flange_attached(self) -> bool:
-        """Whether the electromagnetic flange holds Handroid (``hand_on_arm`` only)."""
+        """Whether the electromagnetic flange holds Handroid (``hand_on_arm`` only: in
+        ``long_horizon`` the magnet is :attr:`envs.long_horizon_sim.LongHorizonSim.magnet`)."""
         return self._weld >= 0 and bool(self.data.eq_active[self._weld])
 
     def set_flange(self, attached: bool) -> None:
         """Energise (``True``) or release (``False``) the electromagnetic flange."""
         if self._weld < 0:
-            raise SpecError(f"set_flange: expected a scene with the flange (hand_on_arm), got {self.scene!r}")
+            raise SpecError(
+                f"set_flange: expected a scene with the flange weld (hand_on_arm; long_horizon's magnet is "
+                f"LongHorizonSim.magnet), got {self.scene!r}"
+            )
         self.data.eq_active[self._weld] = int(attached)

@@ -12,7 +12,7 @@ import pytest
 
 from envs.arm_ik import ArmIK
 from envs.checks import geometry_extent
-from envs.handroid_body import PLATE_SITE, TORSO
+from envs.handroid_body import PLATE_QUAT, TORSO, TORSO_HALF
 from envs.long_horizon_scene import (
     BOTTLE_BODY,
     BOX,
@@ -21,28 +21,12 @@ from envs.long_horizon_scene import (
     DOCK_TORSO_POS,
     EVAL_SEEDS,
     MAGNET_FACE_SITE,
-    MAGNET_WELD,
     OBSTACLE_BODY,
     RANGES,
     LayoutError,
     LongHorizonLayout,
-    apply_layout,
 )
-from envs.sim_robot import SimRobot
-
-
-class LongHorizonSim(SimRobot):
-    """The scene with its layout applied at every reset."""
-
-    def __init__(self) -> None:
-        self.layout = LongHorizonLayout.nominal()
-        super().__init__("long_horizon")
-
-    def reset(self, embodiment=None, layout=None):
-        self.layout = layout or self.layout
-        super().reset(embodiment)
-        apply_layout(self.model, self.data, self.layout)
-        return self.read_state()
+from envs.long_horizon_sim import LongHorizonSim
 
 
 @pytest.fixture(scope="module")
@@ -88,11 +72,7 @@ def test_scene_starts_docked_as_a_hand_above_the_floor(sim: LongHorizonSim) -> N
     mujoco.mju_quat2Mat(rot, quat)
     np.testing.assert_allclose(rot.reshape(3, 3)[:, 2], [0.0, 1.0, 0.0], atol=1e-3)  # flange axis +y
     np.testing.assert_allclose(_torso(sim), DOCK_TORSO_POS, atol=1e-3)
-    assert sim.embodiment == "hand" and sim.data.eq_active[sim.model.equality(MAGNET_WELD).id]
-    m, d = sim.model, sim.data
-    assert (
-        np.linalg.norm(d.site_xpos[m.site(PLATE_SITE).id] - d.site_xpos[m.site(MAGNET_FACE_SITE).id]) < 1e-5
-    )
+    assert sim.embodiment == "hand" and sim.magnet.attached and sim.magnet.distance < 1e-5
     lowest, _ = geometry_extent(sim.model, sim.data)
     assert 0.005 < lowest < 0.012  # hand pose: soles 8.5 mm above the floor
     robot_root = sim.model.body(TORSO).id
@@ -129,3 +109,99 @@ def test_box_slides_under_a_push_a_small_humanoid_can_give(sim: LongHorizonSim, 
     sim.data.xfrc_applied[box] = 0.0
     moved = float(np.linalg.norm(sim.data.xpos[box] - start))
     assert (moved > 0.05) if slides else (moved < 1e-3), moved
+
+
+# --- the electromagnetic flange ------------------------------------------------------------
+
+
+def _place_plate(sim: LongHorizonSim, gap: float, angle: float = 0.0) -> None:
+    """Put the (released) robot so that its plate is ``gap`` m off the magnet's face along the
+    face's axis and turned by ``angle`` rad about the face's x axis; at rest."""
+    m, d = sim.model, sim.data
+    sim.magnet.release()
+    face = m.site(MAGNET_FACE_SITE).id
+    r_face = d.site_xmat[face].reshape(3, 3)
+    c, s = math.cos(angle), math.sin(angle)
+    r_plate = r_face @ np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    p_plate = d.site_xpos[face] + gap * r_face[:, 2]
+    plate_in_torso = np.zeros(9)
+    mujoco.mju_quat2Mat(plate_in_torso, np.array(PLATE_QUAT))
+    r_torso = r_plate @ plate_in_torso.reshape(3, 3).T
+    p_torso = p_plate - r_torso @ np.array([-TORSO_HALF[0], 0.0, 0.0])
+    adr = m.joint("handroid_root").qposadr[0]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, r_torso.reshape(9))
+    d.qpos[adr : adr + 3], d.qpos[adr + 3 : adr + 7] = p_torso, quat
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(m, d)
+    assert sim.magnet.distance == pytest.approx(gap, abs=1e-6)
+    assert sim.magnet.angle == pytest.approx(abs(angle), abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("gap", "angle"), [(0.003, 0.0), (0.0045, math.radians(4.0)), (0.0, math.radians(3.0))]
+)
+def test_magnet_catches_a_plate_inside_the_capture_region_and_holds_the_robot(sim, gap, angle) -> None:
+    sim.reset()
+    _place_plate(sim, gap, angle)
+    start = _torso(sim)
+    assert sim.magnet.engage() and sim.magnet.attached
+    assert np.linalg.norm(_torso(sim) - start) < 1e-9  # caught where it was: no jump
+    _steps(sim, 1.0)
+    assert sim.magnet.attached and sim.magnet.breakaways == 0
+    assert sim.magnet.distance < 5e-4 and sim.magnet.angle < math.radians(0.5)  # drawn onto its seat
+    assert np.linalg.norm(_torso(sim) - start) < gap + 0.004  # the seat plus the arm's sag
+    weight = sum(
+        sim.model.body_mass[b]
+        for b in range(sim.model.nbody)
+        if sim.model.body_rootid[b] == sim.model.body(TORSO).id
+    )
+    assert sim.magnet.load == pytest.approx(weight * 9.81, rel=0.1)  # it carries the robot's weight
+
+
+@pytest.mark.parametrize(("gap", "angle"), [(0.007, 0.0), (0.002, math.radians(8.0))])
+def test_magnet_outside_the_capture_region_holds_nothing(sim, gap, angle) -> None:
+    sim.reset()
+    _place_plate(sim, gap, angle)
+    z0 = _torso(sim)[2]
+    assert not sim.magnet.engage() and sim.magnet.energised
+    _steps(sim, 0.5)
+    assert not sim.magnet.attached
+    assert _torso(sim)[2] < z0 - 0.008  # it fell to the floor
+    assert sim.magnet.distance > 0.01
+
+
+def test_an_energised_magnet_catches_a_plate_brought_into_the_region(sim) -> None:
+    sim.reset()
+    _place_plate(sim, 0.008)
+    assert not sim.magnet.engage()
+    _place_plate(sim, 0.002)  # (releases it again, as a placement does)
+    sim.magnet.energised = True
+    sim.magnet.update(sim.control_dt)
+    assert sim.magnet.attached
+
+
+def test_release_lets_the_robot_fall_away(sim) -> None:
+    sim.reset()
+    z0 = _torso(sim)[2]
+    _steps(sim, 0.2)
+    assert sim.magnet.attached
+    sim.magnet.release()
+    assert not sim.magnet.attached and not sim.magnet.energised
+    _steps(sim, 0.3)
+    assert not sim.magnet.attached and sim.magnet.distance > 0.01
+    assert _torso(sim)[2] < z0 - 0.008
+
+
+@pytest.mark.parametrize(("pull", "holds"), [(120.0, True), (260.0, False)])
+def test_the_plate_breaks_away_above_the_holding_force(sim, pull, holds) -> None:
+    """180 N: a 120 N pull off the face is held, 260 N tears the plate off."""
+    sim.reset()
+    torso = sim.model.body(TORSO).id
+    axis = sim.data.site_xmat[sim.model.site(MAGNET_FACE_SITE).id].reshape(3, 3)[:, 2]
+    for _ in range(5):
+        sim.data.xfrc_applied[torso, :3] = pull * axis
+        sim.step()
+    sim.data.xfrc_applied[torso] = 0.0
+    assert sim.magnet.attached == holds
+    assert sim.magnet.breakaways == (0 if holds else 1)
