@@ -5,6 +5,7 @@ of the first phase)."""
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import mujoco
 import numpy as np
@@ -17,7 +18,9 @@ from envs.long_horizon_scene import (
     BOTTLE_BODY,
     BOX,
     BOX_BODY,
+    BOX_GOAL_XY,
     DOCK_ARM_Q,
+    DOCK_HEADING,
     DOCK_TORSO_POS,
     EVAL_SEEDS,
     MAGNET_FACE_SITE,
@@ -25,8 +28,35 @@ from envs.long_horizon_scene import (
     RANGES,
     LayoutError,
     LongHorizonLayout,
+    yaw_quat,
 )
 from envs.long_horizon_sim import LongHorizonSim
+from envs.long_horizon_task import (
+    CheckOutcome,
+    check_dock,
+    check_navigate,
+    check_pick_place,
+    check_push,
+    check_switch_detach,
+    feet_on_floor,
+    push_start,
+)
+from envs.scenes import load_model
+from handroid_data.episode_reader import EpisodeReader
+from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
+from handroid_data.spec import SPEC
+from handroid_data.topics import OBJECT_POSE
+from policies.long_horizon import (
+    PHASE_NAMES,
+    TASK_TEXT,
+    Phase,
+    ProgramConfig,
+    SwitchDetachConfig,
+    long_horizon_phases,
+    run_program,
+)
+from policies.long_horizon.phases import run_switch_detach
+from policies.long_horizon.program import ProgramError
 
 
 @pytest.fixture(scope="module")
@@ -205,3 +235,209 @@ def test_the_plate_breaks_away_above_the_holding_force(sim, pull, holds) -> None
     sim.data.xfrc_applied[torso] = 0.0
     assert sim.magnet.attached == holds
     assert sim.magnet.breakaways == (0 if holds else 1)
+
+
+# --- the phases' checks on hand-built states -----------------------------------------------
+
+STAND_Z = float(load_model("humanoid").key("home").qpos[2])  # torso height standing, soles 0.5 mm up
+
+
+def _set_free(sim: LongHorizonSim, joint: str, pos, quat) -> None:
+    m, d = sim.model, sim.data
+    adr, dof = m.joint(joint).qposadr[0], m.joint(joint).dofadr[0]
+    d.qpos[adr : adr + 3], d.qpos[adr + 3 : adr + 7] = pos, quat
+    d.qvel[dof : dof + 6] = 0.0
+    mujoco.mj_forward(m, d)
+
+
+def _stand(sim: LongHorizonSim, xy, yaw: float) -> None:
+    """The detached humanoid standing at ``xy`` facing ``yaw``, settled 0.3 s under its servos."""
+    sim.reset(embodiment="humanoid")
+    sim.magnet.release()
+    _set_free(sim, "handroid_root", [*xy, STAND_Z], yaw_quat(yaw))
+    _steps(sim, 0.3)
+
+
+def _tilted(angle: float, yaw: float = 0.0) -> np.ndarray:
+    """wxyz of a yaw followed by a tilt of ``angle`` rad about the body's x axis."""
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, yaw_quat(yaw), np.array([math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0]))
+    return out
+
+
+def test_switch_detach_check(sim: LongHorizonSim) -> None:
+    sim.reset()
+    outcome = check_switch_detach(sim)
+    assert not outcome.passed
+    assert "embodiment hand (want humanoid)" in outcome.detail and "magnet attached" in outcome.detail
+    _stand(sim, DOCK_TORSO_POS[:2], DOCK_HEADING)
+    outcome = check_switch_detach(sim)
+    assert outcome.passed, outcome.detail
+    torso = _torso(sim)
+    _set_free(sim, "handroid_root", torso + [0.0, 0.0, 0.005], _tilted(0.0, DOCK_HEADING))
+    assert "soles on the floor: left False, right False" in check_switch_detach(sim).detail
+    _set_free(sim, "handroid_root", torso, _tilted(math.radians(30.0), DOCK_HEADING))
+    assert "tilt 30.0 deg (<= 15)" in check_switch_detach(sim).detail
+
+
+def test_navigate_check(sim: LongHorizonSim) -> None:
+    start, yaw = push_start(np.array(sim.layout.box_xy))
+    assert np.linalg.norm(start - np.array(BOX_GOAL_XY)) > np.linalg.norm(
+        np.array(sim.layout.box_xy) - BOX_GOAL_XY
+    )
+    _stand(sim, start, yaw)
+    assert check_navigate(sim).passed, check_navigate(sim).detail
+    _stand(sim, start, yaw + math.pi / 2)
+    assert "heading error 90.0 deg (<= 20)" in check_navigate(sim).detail
+    _stand(sim, DOCK_TORSO_POS[:2], DOCK_HEADING)
+    assert "m from the push start (<= 0.08)" in check_navigate(sim).detail
+
+
+def test_push_check(sim: LongHorizonSim) -> None:
+    _stand(sim, DOCK_TORSO_POS[:2], DOCK_HEADING)
+    outcome = check_push(sim)
+    assert not outcome.passed and "m from its goal (<= 0.1)" in outcome.detail
+    _set_free(sim, "push_box_root", [*BOX_GOAL_XY, 0.0], yaw_quat(0.3))
+    assert check_push(sim).passed, check_push(sim).detail
+    _set_free(sim, "push_box_root", [*BOX_GOAL_XY, BOX.half[1]], _tilted(math.pi / 2))
+    assert "box tilt 90.0 deg (<= 10)" in check_push(sim).detail
+
+
+def test_dock_check(sim: LongHorizonSim) -> None:
+    sim.reset()
+    assert check_dock(sim).passed, check_dock(sim).detail  # the start is docked as a hand
+    sim.reset(embodiment="humanoid")
+    detail = check_dock(sim).detail
+    assert "embodiment humanoid (want hand)" in detail and "slides 75.0 mm from the hand position" in detail
+    sim.reset()
+    sim.magnet.release()
+    assert "magnet not attached" in check_dock(sim).detail
+
+
+def test_pick_place_check(sim: LongHorizonSim) -> None:
+    sim.reset()
+    assert "bottle centre at" in check_pick_place(sim).detail  # still at its start
+    _set_free(sim, "push_box_root", [*BOX_GOAL_XY, 0.0], yaw_quat(0.2))
+    _set_free(sim, "bottle_root", [BOX_GOAL_XY[0] + 0.02, BOX_GOAL_XY[1], BOX.wall], yaw_quat(0.0))
+    assert check_pick_place(sim).passed, check_pick_place(sim).detail
+    tip = sim.data.site_xpos[sim.model.site("tip_m3").id].copy()
+    _set_free(sim, "bottle_root", tip - [0.0, 0.0, 0.06], yaw_quat(0.0))
+    assert "the hand touches the bottle" in check_pick_place(sim).detail
+    sim.magnet.release()
+    assert "hand not on the flange" in check_pick_place(sim).detail
+
+
+# --- the program ---------------------------------------------------------------------------
+
+
+def _record(tmp_path, phases, name: str = "episode.mcap", seed: int = 0):
+    sim = LongHorizonSim(LongHorizonLayout.from_seed(seed))
+    meta = EpisodeMetadata(embodiment="hand", task=TASK_TEXT, object="bottle", source="synthetic", seed=seed)
+    path = tmp_path / name
+    with EpisodeWriter(path, meta) as writer:
+        result = run_program(sim, phases, writer)
+    assert path.is_file() and not (tmp_path / f"{name}.part").exists()
+    reader = EpisodeReader(path)
+    assert reader.complete
+    return sim, result, reader
+
+
+def _passes(_sim) -> CheckOutcome:
+    return CheckOutcome(True, "fine")
+
+
+def test_an_unimplemented_phase_fails_the_run_with_its_reason(tmp_path) -> None:
+    phases = [
+        Phase("wait", "wait a little", _passes, 1.0, run=lambda ctx: ctx.hold(0.1), settle_s=0.1),
+        Phase("navigate", "walk", check_navigate, 10.0),
+        Phase("push", "push", check_push, 10.0),
+    ]
+    sim, result, reader = _record(tmp_path, phases)
+    assert not result.success and result.failed_phase == "navigate"
+    assert result.reason == "phase navigate not implemented yet"
+    assert [p.name for p in result.phases] == ["wait", "navigate"] and result.phases[0].success
+    events = reader.events()
+    assert [e["kind"] for e in events] == ["start", "task", "task", "success", "task", "success", "end"]
+    assert events[1]["text"] == TASK_TEXT and events[2]["phase"] == "wait"
+    assert events[5] == {**events[5], "success": False, "phase": "navigate", "reason": result.reason}
+    assert events[-1] == {**events[-1], "success": False, "phase": "navigate", "reason": result.reason}
+    assert events[-1]["phases_done"] == ["wait"]
+    t, *_ = reader.joint_states()
+    assert len(t) == 1 + 10  # the start and 0.1 s of 20 ms ticks
+    assert abs(t[-1] * 1e-9 - result.end_s) < 1e-6
+    assert len(reader.poses(OBJECT_POSE)[0]) == len(t) == len(reader.arm_joint_states()[0])
+
+
+def test_a_phase_past_its_timeout_ends_the_run_and_the_recording_names_why(tmp_path) -> None:
+    switch = partial(run_switch_detach, config=SwitchDetachConfig())
+    phases = [Phase("switch_detach", "switch and detach", check_switch_detach, 1.0, run=switch)]
+    sim, result, reader = _record(tmp_path, phases)
+    assert result.reason.startswith(
+        "phase switch_detach timed out after 1 s: embodiment hand (want humanoid)"
+    )
+    assert result.end_s == pytest.approx(1.02, abs=1e-6)  # interrupted mid-switch, still hanging
+    assert sim.magnet.attached and sim.embodiment == "hand"
+    end = reader.events()[-1]
+    assert end["kind"] == "end" and end["reason"] == result.reason and end["success"] is False
+    assert reader.joint_states()[0][-1] * 1e-9 == pytest.approx(1.02)
+
+
+def test_a_check_that_never_passes_times_out_and_an_abort_fails_at_once() -> None:
+    never = Phase(
+        "hold", "hold", lambda s: CheckOutcome(False, "never"), 0.3, run=lambda ctx: None, settle_s=0.0
+    )
+    result = run_program(LongHorizonSim(), [never])
+    assert result.reason == "phase hold timed out after 0.3 s: never" and result.end_s == pytest.approx(0.32)
+    ticks = []
+
+    def abort(sim) -> str | None:
+        ticks.append(sim.data.time)
+        return "the sky fell" if len(ticks) == 3 else None
+
+    boom = Phase("boom", "boom", _passes, 5.0, run=lambda ctx: ctx.hold(1.0), abort=abort)
+    result = run_program(LongHorizonSim(), [boom])
+    assert result.reason == "phase boom failed: the sky fell" and result.end_s == pytest.approx(0.06)
+
+
+def test_program_settings_are_checked() -> None:
+    with pytest.raises(ProgramError, match="timeout_s: expected a positive number of seconds, got 0"):
+        Phase("x", "x", _passes, 0.0)
+    with pytest.raises(ProgramError, match=r"settle_s: expected 0 <= settle_s < timeout_s \(1.0 s\), got 2"):
+        Phase("x", "x", _passes, 1.0, settle_s=2)
+    with pytest.raises(ProgramError, match="phases: expected distinct names"):
+        run_program(LongHorizonSim(), [Phase("x", "x", _passes, 1.0), Phase("x", "y", _passes, 1.0)])
+    with pytest.raises(
+        ProgramError, match=r"timeouts: switch_detach: expected more than .* \(4.8 s\), got 3 s"
+    ):
+        long_horizon_phases(ProgramConfig(timeouts={**ProgramConfig().timeouts, "switch_detach": 3.0}))
+    with pytest.raises(ProgramError, match="timeouts: expected one per phase"):
+        ProgramConfig(timeouts={"switch_detach": 8.0})
+    with pytest.raises(ProgramError, match="land_s: expected a positive number of seconds, got -1"):
+        SwitchDetachConfig(land_s=-1)
+
+
+def test_the_first_phase_switches_detaches_and_stands_then_the_run_stops_at_navigate(tmp_path) -> None:
+    phases = long_horizon_phases()
+    assert [p.name for p in phases] == list(PHASE_NAMES)
+    assert all(p.run is None for p in phases[1:])
+    sim, result, reader = _record(tmp_path, phases, seed=5)
+    first = result.phases[0]
+    assert first.success and first.reason == "done", first.detail
+    assert result.failed_phase == "navigate" and result.reason == "phase navigate not implemented yet"
+    # The humanoid stands on the floor at the dock, detached, the arm drawn back.
+    assert check_switch_detach(sim).passed, check_switch_detach(sim).detail
+    assert all(feet_on_floor(sim)) and sim.embodiment == "humanoid" and not sim.magnet.attached
+    torso = _torso(sim)
+    assert abs(torso[2] - STAND_Z) < 0.01
+    assert np.linalg.norm(torso[:2] - DOCK_TORSO_POS[:2]) < 0.03
+    assert sim.magnet.distance > 0.05
+    kinds = [(e["kind"], e.get("phase"), e.get("action")) for e in reader.events()]
+    assert ("embodiment_switch", "switch_detach", None) in kinds
+    assert ("task", "switch_detach", "magnet_release") in kinds
+    assert kinds[-1] == ("end", "navigate", None)
+    switch = next(e for e in reader.events() if e["kind"] == "embodiment_switch")
+    assert switch["embodiment"] == "humanoid" and switch["t_ns"] == pytest.approx(2.0e9, abs=2.1e7)
+    t, position, *_ = reader.joint_states()
+    assert t[-1] * 1e-9 == pytest.approx(first.end_s)
+    slide = SPEC.index("m6_slide_ii")
+    assert position[0, slide] == pytest.approx(0.075, abs=1e-3) and abs(position[-1, slide]) < 2e-3

@@ -1,0 +1,196 @@
+"""The long-horizon task's phases (``docs/long_horizon.md``): the first implemented, the rest named.
+
+1. ``switch_detach`` (implemented): hanging on the energised flange, Handroid moves from the hand
+   to the humanoid pose (``Robot.switch_embodiment``: the slides carry modules II and V up by
+   their 75 mm travel, the digits become head, arms and legs), settles, the magnet is released,
+   the humanoid drops its ~15 mm onto its feet and stands under its servos, and the arm draws
+   the flange back and up out of its way.
+2. ``navigate``: walk round the obstacle to the push start behind the box (the velocity policy).
+3. ``push``: push the box into its goal region in the arm's workspace.
+4. ``dock``: switch back to the hand and re-dock on the flange (lying down, the arm brings the
+   magnet onto the plate).
+5. ``pick_place``: grasp the bottle and place it into the box.
+
+Phases 2-5 have their checks (tested on hand-built states) and no action yet, so a run fails at
+phase 2 with ``phase navigate not implemented yet``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from envs.arm_ik import ArmIK
+from envs.long_horizon_scene import LongHorizonLayout
+from envs.long_horizon_sim import LongHorizonSim
+from envs.long_horizon_task import (
+    check_dock,
+    check_navigate,
+    check_pick_place,
+    check_push,
+    check_switch_detach,
+    fallen,
+)
+from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
+from policies.long_horizon.program import TASK_TEXT, Phase, PhaseContext, ProgramError, RunResult, run_program
+
+PHASE_NAMES: tuple[str, ...] = ("switch_detach", "navigate", "push", "dock", "pick_place")
+
+
+@dataclass(frozen=True)
+class SwitchDetachConfig:
+    """The first phase's timing and the arm's retreat.
+
+    Args:
+        switch_s: duration (s) of the hand -> humanoid joint motion while hanging.
+        hang_s: time (s) hanging in the humanoid pose before the release.
+        land_s: time (s) between the release and the arm's retreat (the drop and landing).
+        retract_s: duration (s) of the arm's retreat.
+        retract_offset: where the flange goes (m, world) relative to the dock: 8 cm back from
+            the robot's back (-y) and 5 cm up, clear of the standing humanoid.
+    """
+
+    switch_s: float = 2.0
+    hang_s: float = 0.3
+    land_s: float = 1.0
+    retract_s: float = 1.0
+    retract_offset: tuple[float, float, float] = (0.0, -0.08, 0.05)
+
+    def __post_init__(self) -> None:
+        for name in ("switch_s", "hang_s", "land_s", "retract_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ProgramError(f"{name}: expected a positive number of seconds, got {value!r}")
+
+    @property
+    def action_s(self) -> float:
+        """Length (s) of the whole action."""
+        return self.switch_s + self.hang_s + self.land_s + self.retract_s
+
+
+@dataclass(frozen=True)
+class ProgramConfig:
+    """The program's per-phase timeouts (s) and the first phase's settings.
+
+    Args:
+        timeouts: phase name -> timeout (s); every name of :data:`PHASE_NAMES`.
+        settle_s: how long (s) each phase's check must hold.
+        switch_detach: the first phase's timing.
+    """
+
+    timeouts: dict[str, float] = field(
+        default_factory=lambda: {
+            "switch_detach": 8.0,
+            "navigate": 60.0,
+            "push": 60.0,
+            "dock": 30.0,
+            "pick_place": 30.0,
+        }
+    )
+    settle_s: float = 0.5
+    switch_detach: SwitchDetachConfig = field(default_factory=SwitchDetachConfig)
+
+    def __post_init__(self) -> None:
+        if sorted(self.timeouts) != sorted(PHASE_NAMES):
+            raise ProgramError(
+                f"timeouts: expected one per phase {list(PHASE_NAMES)}, got {sorted(self.timeouts)}"
+            )
+
+
+def _retract_target(sim: LongHorizonSim, offset: tuple[float, float, float]) -> np.ndarray:
+    """Arm joints (7, rad) that move the flange by ``offset`` (m, world = arm base) from where
+    its targets hold it now, keeping its orientation."""
+    ik = ArmIK()
+    q_now = sim.arm_targets
+    pos, quat = ik.flange_pose(q_now)
+    result = ik.solve(pos + np.asarray(offset), quat, q_init=q_now, max_iters=200)
+    if not result.converged:
+        raise ProgramError(
+            f"retract_offset: the flange cannot reach {np.round(pos + offset, 3).tolist()} m "
+            f"(IK error {result.position_error * 1000:.1f} mm)"
+        )
+    return result.q
+
+
+def run_switch_detach(ctx: PhaseContext, config: SwitchDetachConfig) -> None:
+    """Phase 1's action: switch to the humanoid on the magnet, release, land, retract the arm."""
+    sim = ctx.sim
+    retract = _retract_target(sim, config.retract_offset)
+    sim.switch_embodiment("humanoid", duration=config.switch_s)
+    ctx.event("embodiment_switch", embodiment="humanoid")
+    ctx.hold(config.hang_s)
+    sim.magnet.release()
+    ctx.event("task", text="release the electromagnetic flange", action="magnet_release")
+    ctx.hold(config.land_s)
+    ctx.move_arm(retract, config.retract_s)
+
+
+def _fallen_once_free(sim: LongHorizonSim) -> str | None:
+    """A fall counts only once the magnet has let go."""
+    return None if sim.magnet.attached else fallen(sim)
+
+
+def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...]:
+    """The task's five phases in order (:data:`PHASE_NAMES`), the first with its action."""
+    config = config or ProgramConfig()
+    t, s = config.timeouts, config.settle_s
+    if config.switch_detach.action_s + s >= t["switch_detach"]:
+        raise ProgramError(
+            f"timeouts: switch_detach: expected more than the action and settling "
+            f"({config.switch_detach.action_s + s:g} s), got {t['switch_detach']:g} s"
+        )
+    return (
+        Phase(
+            "switch_detach",
+            "switch to the humanoid and detach from the flange",
+            check_switch_detach,
+            t["switch_detach"],
+            run=partial(run_switch_detach, config=config.switch_detach),
+            settle_s=s,
+            abort=_fallen_once_free,
+        ),
+        Phase(
+            "navigate",
+            "walk round the obstacle to the back of the box",
+            check_navigate,
+            t["navigate"],
+            settle_s=s,
+        ),
+        Phase("push", "push the box into the arm's workspace", check_push, t["push"], settle_s=s),
+        Phase("dock", "switch back to the hand and re-dock on the flange", check_dock, t["dock"], settle_s=s),
+        Phase(
+            "pick_place",
+            "grasp the bottle and place it into the box",
+            check_pick_place,
+            t["pick_place"],
+            settle_s=s,
+        ),
+    )
+
+
+def run_episode(
+    seed: int, record: Path | None = None, config: ProgramConfig | None = None
+) -> tuple[RunResult, LongHorizonLayout]:
+    """Run the program once on the layout of ``seed`` (:meth:`LongHorizonLayout.from_seed`).
+
+    Args:
+        seed: the layout's seed (``EVAL_SEEDS`` are held out for evaluation).
+        record: an MCAP file to record the episode to (source ``synthetic``, embodiment
+            ``hand`` at the start, object ``bottle``), or ``None``.
+        config: the program's timeouts and first-phase settings.
+
+    Returns:
+        The run's result and the layout it ran on.
+    """
+    layout = LongHorizonLayout.from_seed(seed)
+    sim = LongHorizonSim(layout)
+    phases = long_horizon_phases(config)
+    if record is None:
+        return run_program(sim, phases), layout
+    meta = EpisodeMetadata(embodiment="hand", task=TASK_TEXT, object="bottle", source="synthetic", seed=seed)
+    with EpisodeWriter(record, meta) as writer:
+        return run_program(sim, phases, writer), layout
