@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "record an RL teacher's rollouts as a dataset to distil a student from",
     ),
     "gait": ("policies.gait_cli", "plan ZMP walking references and play them open-loop"),
+    "task": ("policies.task_cli", "run a multi-phase task program in simulation (the long-horizon task)"),
     "keyframe": ("recorders.keyframe_cli", "author, play and export keyframe motions"),
     "viz": ("handroid_data.viz_cli", "inspect an episode in Rerun"),
     "run": ("policies.run_cli", "run a trained policy on the simulated or the real robot, at its rate"),

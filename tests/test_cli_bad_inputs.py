@@ -299,6 +299,11 @@ CASES = [
     case("calibrate", "wrong-kind", "--port {txt} --out {new}.json", "{txt}", "serial port"),
     case("calibrate", "range", "--port {missing}-tty --baud 0 --out {new}.json", "baud"),
     case("calibrate", "exists", "--port {missing}-tty --out {empty}", "--out", "{empty}"),
+    # task
+    case("task long-horizon", "range", "--seed -1 --out {new}", "--seed", "-1"),
+    case("task long-horizon", "malformed", "--seed one --out {new}", "--seed", "one"),
+    case("task long-horizon", "exists", "--out {txt}", "--out", "{txt}", "expected a folder"),
+    case("task long-horizon", "exists", "--out {txt}/run", "--out", "{txt}"),
     # fake-bus
     case("fake-bus", "range", "--baud 0", "--baud"),
     case("fake-bus", "range", "--seconds -1", "--seconds"),

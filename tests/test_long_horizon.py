@@ -4,6 +4,7 @@ of the first phase)."""
 
 from __future__ import annotations
 
+import json
 import math
 from functools import partial
 
@@ -441,3 +442,21 @@ def test_the_first_phase_switches_detaches_and_stands_then_the_run_stops_at_navi
     assert t[-1] * 1e-9 == pytest.approx(first.end_s)
     slide = SPEC.index("m6_slide_ii")
     assert position[0, slide] == pytest.approx(0.075, abs=1e-3) and abs(position[-1, slide]) < 2e-3
+
+
+def test_cli_runs_the_program_on_a_seed_and_writes_its_results(tmp_path, capsys) -> None:
+    from handroid_data.cli import main
+
+    out = tmp_path / "run"
+    assert main(["task", "long-horizon", "--seed", "3", "--out", str(out), "--record"]) == 1  # a phase failed
+    printed = capsys.readouterr().out
+    assert "ok   switch_detach" in printed and "FAIL navigate" in printed
+    assert "long-horizon seed 3: 1 phase(s) done, failed: phase navigate not implemented yet" in printed
+    results = json.loads((out / "results.json").read_text())
+    assert results["seed"] == 3 and results["failed_phase"] == "navigate"
+    assert results["layout"]["box_xy"] == list(LongHorizonLayout.from_seed(3).box_xy)
+    reader = EpisodeReader(out / "episode.mcap")
+    assert reader.metadata["seed"] == 3 and reader.events()[-1]["reason"] == results["reason"]
+    assert main(["task", "long-horizon", "--seed", "3", "--out", str(out), "--record"]) == 2  # no overwrite
+    err = capsys.readouterr().err
+    assert "--out:" in err and "episode.mcap: already exists" in err
