@@ -155,6 +155,10 @@ class LongHorizonLayout:
     bottle_xy: tuple[float, float]
 
     def __post_init__(self) -> None:
+        for name in ("obstacle_xy", "box_xy", "bottle_xy"):
+            value = getattr(self, name)
+            if not (isinstance(value, tuple | list) and len(value) == 2):
+                raise LayoutError(f"{name}: expected (x, y) in m, got {value!r}")
         r = RANGES
         checks = (
             ("obstacle_xy[0]", self.obstacle_xy[0], r.obstacle_x),

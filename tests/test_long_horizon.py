@@ -21,6 +21,7 @@ from envs.long_horizon_scene import (
     BOX_BODY,
     BOX_GOAL_XY,
     DOCK_ARM_Q,
+    DOCK_CLEARANCE,
     DOCK_HEADING,
     DOCK_TORSO_POS,
     EVAL_SEEDS,
@@ -91,6 +92,8 @@ def test_layout_is_drawn_from_the_documented_ranges_by_the_seed() -> None:
     assert len(EVAL_SEEDS) == 20 and min(EVAL_SEEDS) >= 10_000
     with pytest.raises(LayoutError, match=r"box_xy\[0\]: expected a value in \[0.9, 1.0\], got 0.5"):
         LongHorizonLayout((0.55, 0.22), 0.0, (0.5, 0.55), 0.0, (0.36, -0.27))
+    with pytest.raises(LayoutError, match=r"bottle_xy: expected \(x, y\) in m, got \(0.36,\)"):
+        LongHorizonLayout((0.55, 0.22), 0.0, (0.95, 0.55), 0.0, (0.36,))
     with pytest.raises(LayoutError, match="seed: expected an integer >= 0, got -1"):
         LongHorizonLayout.from_seed(-1)
 
@@ -106,6 +109,9 @@ def test_scene_starts_docked_as_a_hand_above_the_floor(sim: LongHorizonSim) -> N
     assert sim.embodiment == "hand" and sim.magnet.attached and sim.magnet.distance < 1e-5
     lowest, _ = geometry_extent(sim.model, sim.data)
     assert 0.005 < lowest < 0.012  # hand pose: soles 8.5 mm above the floor
+    sim.reset(embodiment="humanoid")
+    assert geometry_extent(sim.model, sim.data)[0] == pytest.approx(DOCK_CLEARANCE, abs=1e-3)
+    sim.reset()
     robot_root = sim.model.body(TORSO).id
     for c in sim.data.contact[: sim.data.ncon]:  # nothing touches the robot, the arm nothing but...
         bodies = {sim.model.body_rootid[sim.model.geom_bodyid[g]] for g in (c.geom1, c.geom2)}
@@ -398,6 +404,17 @@ def test_a_check_that_never_passes_times_out_and_an_abort_fails_at_once() -> Non
     boom = Phase("boom", "boom", _passes, 5.0, run=lambda ctx: ctx.hold(1.0), abort=abort)
     result = run_program(LongHorizonSim(), [boom])
     assert result.reason == "phase boom failed: the sky fell" and result.end_s == pytest.approx(0.06)
+
+
+def test_an_exception_in_a_phase_still_ends_the_recording_with_its_reason(tmp_path) -> None:
+    def broken(ctx) -> None:
+        ctx.hold(0.04)
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        _record(tmp_path, [Phase("broken", "break", _passes, 1.0, run=broken)])
+    end = EpisodeReader(tmp_path / "episode.mcap").events()[-1]
+    assert end["kind"] == "end" and end["reason"] == "phase broken raised RuntimeError: boom"
 
 
 def test_program_settings_are_checked() -> None:

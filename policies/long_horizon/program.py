@@ -241,7 +241,9 @@ def run_program(sim: LongHorizonSim, phases: Sequence[Phase], sink: EpisodeSink 
         sink: where the episode is recorded (an ``EpisodeWriter``), or ``None``.
 
     Returns:
-        The :class:`RunResult`; the ``end`` event carries its ``success`` and ``reason``.
+        The :class:`RunResult`; the ``end`` event carries its ``success`` and ``reason``. An
+        exception inside a phase (a bug, Ctrl-C) is logged as the ``end`` event's reason
+        (``phase NAME raised TYPE: message``) and re-raised.
     """
     if not phases:
         raise ProgramError("phases: expected at least one phase, got none")
@@ -255,7 +257,13 @@ def run_program(sim: LongHorizonSim, phases: Sequence[Phase], sink: EpisodeSink 
         log_tick(sink, sim, sim.read_state())
     results: list[PhaseResult] = []
     for index, phase in enumerate(phases):
-        result = _run_phase(sim, sink, phase, index)
+        try:
+            result = _run_phase(sim, sink, phase, index)
+        except BaseException as exc:  # a bug or Ctrl-C: the recording still ends with the reason
+            if sink is not None:
+                reason = f"phase {phase.name} raised {type(exc).__name__}: {exc}"
+                sink.log_event(sim.data.time, "end", success=False, reason=reason, phase=phase.name)
+            raise
         results.append(result)
         if not result.success:
             break
