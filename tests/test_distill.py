@@ -184,3 +184,21 @@ def test_bad_inputs_get_named_errors(collected, teacher, tmp_path, capsys):
         Student.load(tmp_path)
     with pytest.raises(StudentError, match="already exists"):
         collect(teacher, collected, RolloutSettings(1, 0.5))
+
+
+def test_the_shipped_teacher_and_student_load_and_run_a_period():
+    from envs.sim_robot import SimRobot
+    from policies.deploy import load_policy
+    from policies.velocity.evaluate import load_controller
+
+    root = Path(__file__).resolve().parents[1] / "assets" / "policies"
+    assert load_policy(root / "velocity").kind == "velocity"
+    assert load_policy(root / "velocity_student").kind == "student"
+    for folder in (root / "velocity", root / "velocity_student", root / "velocity_student" / "bc"):
+        controller, task = load_controller(folder)
+        robot = SimRobot("humanoid", control_hz=task.control_hz)
+        state = robot.reset()
+        controller.reset(state)
+        controller.command = np.array([0.2, 0.0, 0.0])
+        targets = controller.targets(state)
+        assert targets.shape == (27,) and np.all(np.isfinite(targets)), folder
