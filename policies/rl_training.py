@@ -229,7 +229,8 @@ def export_policy(checkpoint: Path, out: Path) -> Path:
     """Write ``out/policy.pt`` from a training checkpoint (``checkpoints/last.pt`` or a
     ``model_<it>.pt``) of the run whose ``config.json`` is in ``checkpoint``'s run folder; with
     ``out`` another folder, the run's config and its other inputs (``*.npz``, e.g. the
-    reference) are copied there too, so ``out`` is a policy folder of that iteration."""
+    reference) are copied there too, so ``out`` is a policy folder of that iteration, its config
+    naming the checkpoint and iteration (``exported_from``)."""
     import shutil
 
     run = Path(checkpoint).resolve().parent.parent
@@ -243,8 +244,10 @@ def export_policy(checkpoint: Path, out: Path) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if out.resolve() != run:
-        for path in [run / CONFIG_FILE, *run.glob("*.npz")]:
+        for path in [*run.glob("*.npz")]:
             shutil.copy2(path, out / path.name)
+        raw["exported_from"] = {"checkpoint": Path(checkpoint).name, "iteration": int(state["iter"]) + 1}
+        _write_json(out / CONFIG_FILE, raw)
     _write_policy(actor, ppo, out)
     return out / POLICY_FILE
 

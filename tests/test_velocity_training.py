@@ -79,3 +79,13 @@ def test_bad_inputs_get_clear_errors(tmp_path, capsys):
     assert code == 2 and "not a velocity policy folder" in capsys.readouterr().err
     assert main(["train", "velocity", "--out", str(tmp_path / "v"), "--envs", "0"]) == 2
     assert "--envs: expected an integer >= 1" in capsys.readouterr().err
+
+
+def test_a_checkpoint_exports_as_a_policy_folder_naming_its_iteration(trained, tmp_path):
+    from policies.rl_training import export_policy
+
+    out = tmp_path / "exported"
+    export_policy(trained / "checkpoints" / "last.pt", out)
+    config = json.loads((out / "config.json").read_text())
+    assert config["exported_from"]["checkpoint"] == "last.pt" and config["exported_from"]["iteration"] >= 2
+    assert VelocityPolicy.load(out).task == VelocityPolicy.load(trained).task
