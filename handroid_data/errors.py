@@ -8,7 +8,9 @@ the input without reading the code.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,3 +68,21 @@ def check_output(
     if not parent.is_dir():
         raise error(f"{what}: {path}: {parent} is a file; expected a folder there")
     return path
+
+
+def read_json(path, missing: str, error: type[HandroidError] = HandroidError) -> Any:
+    """The JSON value in the file ``path``, or ``error``: ``PATH: missing`` when there is no
+    such file, ``PATH: not JSON (...)`` when it does not parse.
+
+    Args:
+        path: the file.
+        missing: what to say when it does not exist (e.g. ``no such task configuration file``).
+        error: the error type raised.
+    """
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, NotADirectoryError):
+        raise error(f"{path}: {missing}") from None
+    except json.JSONDecodeError as exc:
+        raise error(f"{path}: not JSON ({exc})") from None

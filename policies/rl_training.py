@@ -30,7 +30,7 @@ import torch
 
 from envs.humanoid_vec_env import HumanoidVecEnv
 from handroid_data.atomic_file import atomic_output
-from handroid_data.errors import HandroidError, check_output
+from handroid_data.errors import HandroidError, check_output, read_json
 
 CONFIG_FILE = "config.json"
 POLICY_FILE = "policy.pt"
@@ -369,12 +369,7 @@ def task_overrides[T](path: Path, base: T) -> T:
     ``{"rewards": {"body_pos": [1.0, 0.01]}, "randomization": {"push_velocity": 0.0}}``;
     unknown keys are named with the file."""
     path = Path(path)
-    try:
-        overrides = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise PolicyFolderError(f"{path}: no such task configuration file") from None
-    except json.JSONDecodeError as exc:
-        raise PolicyFolderError(f"{path}: not JSON ({exc})") from None
+    overrides = read_json(path, "no such task configuration file", PolicyFolderError)
     merged = asdict(base)
 
     def merge(into: dict, new: dict, where: str) -> None:

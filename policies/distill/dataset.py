@@ -22,7 +22,7 @@ from pathlib import Path
 
 from handroid_data.atomic_file import atomic_output
 from handroid_data.convert import ConvertError, convert
-from handroid_data.errors import check_output
+from handroid_data.errors import check_output, read_json
 from policies.distill.rollout import RolloutSettings, RolloutSummary, record_rollouts
 from policies.distill.student import StudentError
 from policies.velocity.policy import VelocityPolicy
@@ -33,15 +33,8 @@ DISTILL_META = Path("meta/handroid_distill.json")
 
 def read_distill_meta(dataset: Path) -> dict:
     """The dataset's distillation record (:data:`DISTILL_META`)."""
-    path = Path(dataset) / DISTILL_META
-    try:
-        return json.loads(path.read_text())
-    except (FileNotFoundError, NotADirectoryError):
-        raise StudentError(
-            f"{path}: missing; expected a dataset from `handroid distill collect` (it names the teacher)"
-        ) from None
-    except json.JSONDecodeError as exc:
-        raise StudentError(f"{path}: not JSON ({exc})") from None
+    missing = "missing; expected a dataset from `handroid distill collect` (it names the teacher)"
+    return read_json(Path(dataset) / DISTILL_META, missing, StudentError)
 
 
 def _write_distill_meta(dataset: Path, meta: dict) -> None:

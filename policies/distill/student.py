@@ -37,7 +37,7 @@ from envs.robot import RobotState
 from envs.tracking_task import CONTROLLED, projected_gravity
 from envs.velocity_task import DEFAULT_POSE, VelocityConfig
 from handroid_data.atomic_file import atomic_output
-from handroid_data.errors import HandroidError
+from handroid_data.errors import HandroidError, read_json
 from handroid_data.feature_keys import JOINT_COMMANDS, STATE, VELOCITY_COMMAND, imu_key
 
 STUDENT_FILE = "student.pt"
@@ -91,13 +91,7 @@ class StudentConfig:
     @classmethod
     def from_file(cls, path: Path) -> StudentConfig:
         """The configuration in the JSON file ``path`` (fields not given keep their defaults)."""
-        path = Path(path)
-        try:
-            raw = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise StudentError(f"{path}: no such student configuration file") from None
-        except json.JSONDecodeError as exc:
-            raise StudentError(f"{path}: not JSON ({exc})") from None
+        raw = read_json(path, "no such student configuration file", StudentError)
         return cls.from_dict(raw, str(path))
 
     @classmethod
@@ -252,10 +246,7 @@ class Student:
                     f"{folder}: not a student folder: {name} is missing (expected {STUDENT_FILE} and "
                     f"{CONFIG_FILE}, as `handroid train distill` writes them)"
                 )
-        try:
-            config = json.loads((folder / CONFIG_FILE).read_text())
-        except json.JSONDecodeError as exc:
-            raise StudentError(f"{folder / CONFIG_FILE}: not JSON ({exc})") from None
+        config = read_json(folder / CONFIG_FILE, "missing", StudentError)
         if config.get("kind") != KIND:
             raise StudentError(
                 f"{folder / CONFIG_FILE}: field 'kind': expected {KIND!r}, got {config.get('kind')!r}"
