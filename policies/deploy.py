@@ -54,14 +54,17 @@ class LoadedPolicy:
 
     @property
     def takes_commands(self) -> bool:
-        """Whether it follows velocity commands (a velocity policy or a student of one)."""
-        return self.kind in ("velocity", "student")
+        """Whether it follows velocity commands (a velocity policy or a student that reads them)."""
+        return self.kind == "velocity" or (self.kind == "student" and self.policy.cfg.command)
 
     def start_pose(self) -> np.ndarray:
         """The pose (27, rad / m) the run ramps to first: the reference's first frame for a
-        tracking policy, else the embodiment's default pose."""
+        tracking policy, a student's skill's reference pose (the reorientation's grasp), else
+        the embodiment's default pose."""
         if self.kind == "tracking":
             return np.array(self.policy.motion.joint_pos[0])
+        if self.kind == "student":
+            return np.array(self.policy.cfg.student_skill.reference)
         return np.array(SPEC.default_pose(self.embodiment))
 
 
@@ -77,7 +80,8 @@ def load_policy(folder: str | Path) -> LoadedPolicy:
 
     if is_student_folder(folder):
         student = Student.load(folder)
-        return LoadedPolicy("student", folder, float(student.task.control_hz), "humanoid", student)
+        embodiment = student.cfg.student_skill.embodiment
+        return LoadedPolicy("student", folder, float(student.task.control_hz), embodiment, student)
     config = folder / "config.json"
     if not ((folder / "policy.pt").is_file() and config.is_file()):
         raise DeployError(

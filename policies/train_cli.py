@@ -168,7 +168,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--student",
         type=Path,
         default=None,
-        help="StudentConfig JSON (what it sees, size, epochs); default built in",
+        help="StudentConfig JSON (what it sees, size, epochs); fields not given: the teacher skill's",
     )
     d.add_argument("--out", type=Path, required=True, help="new folder: the student, bc/, dagger/, curve")
     d.add_argument("--dagger-rounds", type=int, default=0, help="DAgger rounds after behaviour cloning")
@@ -260,6 +260,7 @@ def _check_sizes(args: argparse.Namespace) -> None:
 
 def _train_distill(args: argparse.Namespace) -> int:
     from handroid_data.errors import HandroidError
+    from policies.distill.dataset import dataset_skill
     from policies.distill.student import StudentConfig
     from policies.distill.training import DaggerSettings, train_distill
 
@@ -269,7 +270,9 @@ def _train_distill(args: argparse.Namespace) -> int:
         raise HandroidError(f"--dagger-episodes: expected an integer >= 1, got {args.dagger_episodes}")
     if not args.dagger_seconds > 0:
         raise HandroidError(f"--dagger-seconds: expected a positive number, got {args.dagger_seconds}")
-    cfg = StudentConfig() if args.student is None else StudentConfig.from_file(args.student)
+    skill, _ = dataset_skill(args.dataset)
+    base = StudentConfig.for_skill(skill)
+    cfg = base if args.student is None else StudentConfig.from_file(args.student, base)
     dagger = DaggerSettings(args.dagger_rounds, args.dagger_episodes, args.dagger_seconds, args.seed)
     student = train_distill(args.dataset, cfg, args.out, dagger, args.teacher, args.seed)
     print(f"student in {args.out} ({student.record['wall_seconds']:.0f} s)")

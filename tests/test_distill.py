@@ -189,7 +189,7 @@ def test_bad_inputs_get_named_errors(collected, teacher, tmp_path, capsys):
         )
         == 2
     )
-    assert "not a velocity policy folder" in capsys.readouterr().err
+    assert "not a teacher policy folder: config.json is missing" in capsys.readouterr().err
     with pytest.raises(StudentError, match="not a student folder"):
         Student.load(tmp_path)
     with pytest.raises(StudentError, match="already exists"):

@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 
-from envs.tracking_task import CONTROLLED_ROLES
 from handroid_data.feature_keys import ACTION
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: F401  (lerobot, imported quietly)
+from policies.distill.skill import skill_named
 from policies.distill.student import StudentConfig, StudentError
 
 POLICY_TYPE = "handroid_student"
@@ -37,16 +37,21 @@ POLICY_TYPE = "handroid_student"
 class HandroidStudentConfig(PreTrainedConfig):
     """LeRobot config of the distillation student (an MLP on onboard signals, normalised inside).
 
-    ``history`` control periods (>= 1) of ``joint_positions``, of each IMU in ``imus`` and of
-    ``previous_targets``; the ``command`` and the ``clock`` now (``clock_period`` s, required
-    with ``clock``); ``target_roles``: the humanoid roles of the joints whose previous targets
-    it sees (the teacher's task's ``controlled``, in the dataset's meta/handroid_distill.json;
-    default the paper's nine). Network: an MLP of ``hidden`` widths (ELU). Adam at ``learning_rate``, no
+    ``skill``: the teacher's (``velocity`` or ``reorient``, the dataset's
+    meta/handroid_distill.json ``skill``; :mod:`policies.distill.skill`). ``history`` control
+    periods (>= 1) of ``joint_positions``, of each IMU in ``imus`` and of ``previous_targets``;
+    the ``command`` and the ``clock`` now (``clock_period`` s, required with ``clock``);
+    ``target_roles``: the roles of the joints whose previous targets it sees (empty: the
+    skill's default, the paper's nine humanoid joints or the 20 hand joints; a thirteen-joint
+    velocity teacher's ``controlled`` must be given). A reorientation student reads no IMU, no
+    command and no clock: ``--policy.skill=reorient --policy.imus=[] --policy.command=false
+    --policy.clock=false``. Network: an MLP of ``hidden`` widths (ELU). Adam at ``learning_rate``, no
     gradient clipping, no scheduler (as ``handroid train distill``). ``fps``: the control rate
     (Hz) of ``select_action``'s clock on a live robot; set from the dataset when the policy is
     made from one. The processors' normalisation stays identity: the network normalises itself.
     """
 
+    skill: str = "velocity"
     history: int = 5
     joint_positions: bool = True
     imus: tuple[str, ...] = ("torso",)
@@ -54,7 +59,7 @@ class HandroidStudentConfig(PreTrainedConfig):
     command: bool = True
     clock: bool = True
     clock_period: float | None = None  # s; the teacher's gait period (required with clock)
-    target_roles: tuple[str, ...] = CONTROLLED_ROLES  # the teacher's task's `controlled`
+    target_roles: tuple[str, ...] = ()  # the teacher's driven joints; (): the skill's default
     hidden: tuple[int, ...] = (256, 256)
     learning_rate: float = 1e-3
     fps: float | None = None  # Hz; None: the dataset's, when the policy is made from one
@@ -83,7 +88,9 @@ class HandroidStudentConfig(PreTrainedConfig):
 
     def student_config(self) -> StudentConfig:
         """The equivalent :class:`StudentConfig` (its training-loop fields at their defaults)."""
+        skill = skill_named(self.skill, f"{POLICY_TYPE}: skill", StudentError)
         return StudentConfig(
+            skill=self.skill,
             history=self.history,
             joint_positions=self.joint_positions,
             imus=tuple(self.imus),
@@ -91,7 +98,7 @@ class HandroidStudentConfig(PreTrainedConfig):
             command=self.command,
             clock=self.clock,
             clock_period=self.clock_period,
-            target_roles=tuple(self.target_roles),
+            target_roles=tuple(self.target_roles) or skill.default_roles,
             hidden=tuple(int(h) for h in self.hidden),
             learning_rate=self.learning_rate,
         )

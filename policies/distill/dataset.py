@@ -9,7 +9,8 @@ plus the joint positions, the IMUs and the velocity command (``docs/dataset_form
 :func:`append_rollouts` adds a DAgger round's episodes with ``append=True`` (the earlier
 episodes' files are not touched).
 
-``meta/handroid_distill.json``: ``teacher`` (the policy folder, absolute), ``task`` (its task
+``meta/handroid_distill.json``: ``skill`` (the teacher's, :mod:`policies.distill.skill`;
+absent: velocity), ``teacher`` (the policy folder, absolute), ``task`` (its task
 configuration), ``rounds`` (per collection: kind, driver, episodes, first episode index,
 seed, falls) and ``next_episode`` (the index the next round's seeds start from).
 """
@@ -24,8 +25,8 @@ from handroid_data.atomic_file import atomic_output
 from handroid_data.convert import ConvertError, convert
 from handroid_data.errors import check_output, read_json
 from policies.distill.rollout import RolloutSettings, RolloutSummary, record_rollouts
+from policies.distill.skill import Skill, skill_named, teacher_skill
 from policies.distill.student import StudentError
-from policies.velocity.policy import VelocityPolicy
 
 DISTILL_META = Path("meta/handroid_distill.json")
 """The dataset's distillation record (module docstring)."""
@@ -35,6 +36,18 @@ def read_distill_meta(dataset: Path) -> dict:
     """The dataset's distillation record (:data:`DISTILL_META`)."""
     missing = "missing; expected a dataset from `handroid distill collect` (it names the teacher)"
     return read_json(Path(dataset) / DISTILL_META, missing, StudentError)
+
+
+def dataset_skill(dataset: Path, meta: dict | None = None) -> tuple[Skill, object]:
+    """The teacher's skill and task configuration the dataset's record names."""
+    meta = read_distill_meta(dataset) if meta is None else meta
+    where = f"{Path(dataset) / DISTILL_META}: field"
+    skill = skill_named(meta.get("skill"), f"{where} 'skill'", StudentError)
+    if not isinstance(meta.get("task"), dict):
+        raise StudentError(
+            f"{where} 'task': expected the teacher's task configuration, got {meta.get('task')!r}"
+        )
+    return skill, skill.read_task(meta["task"])
 
 
 def _write_distill_meta(dataset: Path, meta: dict) -> None:
@@ -54,12 +67,14 @@ def collect(teacher_dir: Path, out: Path, settings: RolloutSettings) -> tuple[Pa
     if dataset.exists():
         raise StudentError(f"out: {dataset}: already exists; expected a new folder")
     teacher_dir = Path(teacher_dir).resolve()
-    task = VelocityPolicy.load(teacher_dir).task
+    skill = teacher_skill(teacher_dir)
+    task = skill.load_teacher_task(teacher_dir)
     rollouts = record_rollouts(teacher_dir, out / "recordings" / "round_0", settings)
     report = convert(rollouts.files, dataset, fps=int(round(task.control_hz)), progress=False)
     if not report.written:
         raise ConvertError(f"{dataset}: no episode converted: {report.skipped}")
     meta = {
+        "skill": skill.name,
         "teacher": str(teacher_dir),
         "task": dataclasses.asdict(task),
         "rounds": [

@@ -33,7 +33,6 @@ import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
-from envs.velocity_task import DEFAULT_POSE
 from handroid_data.feature_keys import ACTION, JOINT_COMMANDS, imu_key
 from handroid_data.lerobot_compat import LeRobotDataset  # noqa: F401  (lerobot, imported quietly)
 from policies.distill.configuration_handroid_student import POLICY_TYPE, HandroidStudentConfig
@@ -167,7 +166,8 @@ class HandroidStudentPolicy(PreTrainedPolicy):
             window[key] = torch.stack(list(frames), 1)
         rows = next(iter(window.values())).shape[0] if window else 1
         if self.student.previous_targets:
-            default = torch.as_tensor(DEFAULT_POSE, dtype=torch.float32).expand(rows, -1)
+            default = torch.as_tensor(self.student.student_skill.reference, dtype=torch.float32)
+            default = default.expand(rows, -1)
             sent = list(self._sent)
             missing = n - 1 - len(sent)  # periods before the episode's first: the default pose
             window[JOINT_COMMANDS] = torch.stack([default] * missing + sent + [default], 1)

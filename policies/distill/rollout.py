@@ -1,15 +1,18 @@
 """Recorded rollouts for distillation: the teacher drives (collection) or the student drives and
 the teacher labels the states it visits (DAgger).
 
-Each episode runs on a fresh humanoid ``SimRobot`` (the 2 ms physics of every tool) with physics
-drawn from the teacher's training ranges, the training's pushes, and a command schedule drawn
-as in training (the teacher's :class:`~envs.velocity_task.VelocityCommands`: uniform in the
-ranges, zero with the standing probability, redrawn every ``interval`` s). It is recorded
-through the ordinary :class:`~handroid_data.episode_writer.EpisodeWriter` (source ``policy``),
-per control period at the measured state's time: joint states, IMUs, ``/command/velocity``,
-the targets sent, and the teacher's targets for that state on ``/teacher/joint_commands``
-(``docs/recording_format.md`` §3). An episode ends at its length or at a fall; the states
-before a fall are kept (they are the ones a student most needs labelled).
+:func:`record_rollouts` hands them to the teacher's skill (:mod:`policies.distill.skill`); the
+reorientation's are :func:`policies.reorient.rollout.record_reorient_rollouts`. The velocity
+skill's (:func:`record_velocity_rollouts`): each episode runs on a fresh humanoid ``SimRobot``
+(the 2 ms physics of every tool) with physics drawn from the teacher's training ranges, the
+training's pushes, and a command schedule drawn as in training (the teacher's
+:class:`~envs.velocity_task.VelocityCommands`: uniform in the ranges, zero with the standing
+probability, redrawn every ``interval`` s). It is recorded through the ordinary
+:class:`~handroid_data.episode_writer.EpisodeWriter` (source ``policy``), per control period at
+the measured state's time: joint states, IMUs, ``/command/velocity``, the targets sent, and the
+teacher's targets for that state on ``/teacher/joint_commands`` (``docs/recording_format.md``
+§3). An episode ends at its length or at a fall; the states before a fall are kept (they are the
+ones a student most needs labelled).
 
 Seeds: episode ``i`` draws from ``SeedSequence([DISTILL_STREAM, seed, i])``, disjoint from the
 training's ``default_rng(seed)`` and the evaluation's ``SeedSequence([7919002, ...])``.
@@ -35,7 +38,8 @@ TASK_TEXT = "follow the commanded planar velocity and yaw rate"
 @dataclass(frozen=True)
 class RolloutSettings:
     """``episodes`` rollouts of ``seconds`` (s) each, seeds from ``seed`` and the episode index
-    (numbered from ``first_episode``, so DAgger rounds draw new episodes), with pushes."""
+    (numbered from ``first_episode``, so DAgger rounds draw new episodes), with pushes (where
+    the skill has them: the humanoid's)."""
 
     episodes: int
     seconds: float = 20.0
@@ -68,10 +72,19 @@ def command_schedule(
     return out
 
 
-def record_rollouts(
+def record_rollouts(teacher_dir: Path, out: Path, settings: RolloutSettings, driver=None) -> RolloutSummary:
+    """Record ``settings.episodes`` rollouts of the teacher in ``teacher_dir`` (any skill's)
+    into ``out`` (``episode_NNNNNN.mcap``); ``driver``: the student's controller that drives
+    (DAgger), ``None``: the teacher."""
+    from policies.distill.skill import teacher_skill
+
+    return teacher_skill(teacher_dir).record_rollouts(teacher_dir, out, settings, driver)
+
+
+def record_velocity_rollouts(
     teacher_dir: Path, out: Path, settings: RolloutSettings, driver: Controller | None = None
 ) -> RolloutSummary:
-    """Record ``settings.episodes`` rollouts into ``out`` (``episode_NNNNNN.mcap``).
+    """Record ``settings.episodes`` velocity rollouts into ``out`` (``episode_NNNNNN.mcap``).
 
     Args:
         teacher_dir: the teacher's policy folder (``handroid train velocity``).

@@ -1,13 +1,15 @@
 """The student: what it sees, its network, its folder, and the controller that runs it.
 
 The student sees only onboard signals, over a history window of ``history`` control periods:
-the joint encoders (the 25 active joints' positions, relative to the humanoid default pose,
-rad / m), the IMUs it lists (angular velocity, rad/s, and projected gravity, both in the IMU's
-frame), the position targets it sent in the previous ``history`` periods (the controlled joints',
-relative to the default pose), the velocity command (vx, vy m/s, yaw rate rad/s, heading frame)
-and the gait clock (sine and cosine of ``2 pi t / clock_period``, t = time since the episode
-began; a function of time, so onboard too). It outputs the 27 position targets (the dataset's
-``action``), normalised by the dataset's mean and spread.
+the joint encoders (its skill's observed joints' positions, relative to the skill's reference
+pose, rad / m: :mod:`policies.distill.skill`; the humanoid's 25 active joints and its default
+pose, the hand's 20 joints and the grasp pose), the IMUs it lists (angular velocity, rad/s, and
+projected gravity, both in the IMU's frame), the position targets it sent in the previous
+``history`` periods (the teacher's driven joints', relative to the reference pose), the velocity
+command (vx, vy m/s, yaw rate rad/s, heading frame) and the gait clock (sine and cosine of
+``2 pi t / clock_period``, t = time since the episode began; a function of time, so onboard
+too). It outputs the 27 position targets (the dataset's ``action``), normalised by the dataset's
+mean and spread.
 
 One function, :func:`student_input`, builds the network input from *windows* — per frame the
 ``history + 1`` most recent samples of each feature, as :class:`~handroid_data.window_loader.
@@ -32,13 +34,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from envs.humanoid_batch import OBSERVED
 from envs.robot import RobotState
-from envs.tracking_task import check_controlled, controlled_indices, projected_gravity
-from envs.velocity_task import DEFAULT_POSE, VelocityConfig
+from envs.tracking_task import projected_gravity
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError, read_json
 from handroid_data.feature_keys import JOINT_COMMANDS, STATE, VELOCITY_COMMAND, imu_key
+from policies.distill.skill import Skill, skill_named
 
 STUDENT_FILE = "student.pt"
 CONFIG_FILE = "config.json"
@@ -54,15 +55,18 @@ class StudentError(HandroidError):
 class StudentConfig:
     """What the student sees, its size and how it is trained (``--student CONFIG`` JSON).
 
-    Observations: ``history`` control periods (>= 1) of ``joint_positions``, of each IMU in
-    ``imus`` and of ``previous_targets``; the ``command`` and the ``clock`` now
-    (``clock_period`` s; ``None``: the teacher's gait period). ``target_roles``: the humanoid
-    roles of the joints whose previous targets it sees (``None``: the teacher's controlled
-    joints, filled in by :func:`resolved`). Network: an MLP of ``hidden``
-    widths (ELU). Training: ``epochs`` passes over the dataset in batches of ``batch_size``,
+    ``skill``: the teacher's skill (:data:`policies.distill.skill.SKILLS`; ``None``: filled in
+    from the teacher by :func:`resolved`). Observations: ``history`` control periods (>= 1) of
+    ``joint_positions``, of each IMU in ``imus`` and of ``previous_targets``; the ``command``
+    and the ``clock`` now (``clock_period`` s; ``None``: the teacher's gait period).
+    ``target_roles``: the roles (of the skill's embodiment) of the joints whose previous targets
+    it sees (``None``: the teacher's driven joints, filled in by :func:`resolved`). The
+    defaults are the velocity student's; :meth:`for_skill` gives another skill's. Network: an
+    MLP of ``hidden`` widths (ELU). Training: ``epochs`` passes over the dataset in batches of ``batch_size``,
     Adam at ``learning_rate``; each DAgger round trains ``dagger_epochs`` more.
     """
 
+    skill: str | None = None
     history: int = 5
     joint_positions: bool = True
     imus: tuple[str, ...] = ("torso",)
@@ -90,18 +94,42 @@ class StudentConfig:
         for name, ok in checks.items():
             if not ok:
                 raise StudentError(f"StudentConfig: {name}: out of range, got {getattr(self, name)!r}")
+        skill = skill_named(self.skill, "StudentConfig: skill", StudentError)
         if self.target_roles is not None:
-            check_controlled(self.target_roles, "StudentConfig: target_roles", StudentError)
+            skill.check_roles(self.target_roles, "StudentConfig: target_roles", StudentError)
+        for name, available in (
+            ("imus", skill.imus or not self.imus),
+            ("command", skill.command or not self.command),
+        ):
+            if not available:
+                raise StudentError(
+                    f"StudentConfig: {name}: the {skill.name} teacher's rollouts record none; got "
+                    f"{getattr(self, name)!r}"
+                )
 
     @classmethod
-    def from_file(cls, path: Path) -> StudentConfig:
-        """The configuration in the JSON file ``path`` (fields not given keep their defaults)."""
+    def for_skill(cls, skill: Skill) -> StudentConfig:
+        """The default student of ``skill`` (its :attr:`~Skill.student_defaults`)."""
+        return cls(skill=skill.name, **skill.student_defaults)
+
+    @property
+    def student_skill(self) -> Skill:
+        """The :class:`Skill` this student is of."""
+        return skill_named(self.skill, "StudentConfig: skill", StudentError)
+
+    @classmethod
+    def from_file(cls, path: Path, base: StudentConfig | None = None) -> StudentConfig:
+        """The configuration in the JSON file ``path`` (fields not given keep ``base``'s, by
+        default the dataclass's)."""
         raw = read_json(path, "no such student configuration file", StudentError)
-        return cls.from_dict(raw, str(path))
+        return cls.from_dict(raw, str(path), base)
 
     @classmethod
-    def from_dict(cls, raw: Any, where: str = "student config") -> StudentConfig:
-        """The configuration from its ``asdict`` form; unknown fields are named with ``where``."""
+    def from_dict(
+        cls, raw: Any, where: str = "student config", base: StudentConfig | None = None
+    ) -> StudentConfig:
+        """The configuration from its ``asdict`` form over ``base``'s fields; unknown fields are
+        named with ``where``."""
         if not isinstance(raw, dict):
             raise StudentError(f"{where}: expected a JSON object of StudentConfig fields, got {raw!r}")
         known = set(cls.__dataclass_fields__)
@@ -110,15 +138,28 @@ class StudentConfig:
             raise StudentError(f"{where}: field {unknown[0]!r}: unknown; expected one of {sorted(known)}")
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
         try:
-            return cls(**values)
+            return replace(base, **values) if base is not None else cls(**values)
         except TypeError as exc:
             raise StudentError(f"{where}: {exc}") from None
 
-    def resolved(self, task: VelocityConfig) -> StudentConfig:
-        """This configuration with ``target_roles`` filled in from the teacher's ``task``."""
-        if self.target_roles is not None:
+    def resolved(self, task: Any, skill: Skill | None = None) -> StudentConfig:
+        """This configuration with ``skill`` and ``target_roles`` filled in from the teacher's
+        ``task`` and ``skill`` (default: this configuration's, velocity where none is named);
+        a student of another skill than the teacher's is an error."""
+        skill = skill or self.student_skill
+        if self.skill is not None and self.skill != skill.name:
+            raise StudentError(
+                f"StudentConfig: skill: {self.skill!r}, but the teacher is a {skill.name!r} teacher"
+            )
+        if self.clock and self.clock_period is None and skill.clock_period(task) is None:
+            raise StudentError(
+                f"StudentConfig: clock: the {skill.name} teacher has no gait clock; expected clock "
+                "false or a clock_period (s)"
+            )
+        if self.skill is not None and self.target_roles is not None:
             return self
-        return replace(self, target_roles=tuple(task.controlled))
+        roles = self.target_roles if self.target_roles is not None else skill.teacher_roles(task)
+        return replace(self, skill=skill.name, target_roles=tuple(roles))
 
     def features(self) -> list[str]:
         """The dataset features the student reads (windows of ``history + 1`` frames)."""
@@ -145,13 +186,12 @@ def student_input(cfg: StudentConfig, window: dict[str, Any], clock_period: floa
             raise StudentError(f"student input: feature {key!r} missing; the student reads {cfg.features()}")
         return torch.as_tensor(window[key], dtype=torch.float32)
 
-    h = cfg.history
+    h, skill = cfg.history, cfg.student_skill
+    reference = torch.as_tensor(skill.reference, dtype=torch.float32)
     parts: list[torch.Tensor] = []
     if cfg.joint_positions:
         q = get(STATE)[:, -h:]
-        parts.append(
-            (q[..., OBSERVED] - torch.as_tensor(DEFAULT_POSE[OBSERVED], dtype=torch.float32)).flatten(1)
-        )
+        parts.append((q[..., skill.observed] - reference[skill.observed]).flatten(1))
     for name in cfg.imus:
         imu = get(imu_key(name))[:, -h:]
         gravity = projected_gravity(imu[..., :4].reshape(-1, 4).double().numpy()).reshape(*imu.shape[:2], 3)
@@ -161,9 +201,8 @@ def student_input(cfg: StudentConfig, window: dict[str, Any], clock_period: floa
             raise StudentError(
                 "student input: target_roles: unresolved; StudentConfig.resolved(task) names the joints"
             )
-        joints = controlled_indices(cfg.target_roles)
-        default = torch.as_tensor(DEFAULT_POSE[joints], dtype=torch.float32)
-        sent = get(JOINT_COMMANDS)[:, :-1, joints] - default
+        joints = skill.role_indices(cfg.target_roles)
+        sent = get(JOINT_COMMANDS)[:, :-1, joints] - reference[joints]
         pad = torch.as_tensor(window[f"{JOINT_COMMANDS}_is_pad"])[:, :-1, None]
         parts.append(torch.where(pad, torch.zeros_like(sent), sent).flatten(1))
     if cfg.command:
@@ -220,12 +259,13 @@ class StudentNet(torch.nn.Module):
 
 @dataclass
 class Student:
-    """A trained student: configuration, network, clock period (s) and the teacher's task."""
+    """A trained student: configuration, network, clock period (s) and the teacher's task (the
+    task configuration of its skill)."""
 
     cfg: StudentConfig
     net: StudentNet
     clock_period: float | None
-    task: VelocityConfig
+    task: Any
     folder: Path | None = None
     record: dict = field(default_factory=dict)
 
@@ -268,8 +308,9 @@ class Student:
             )
         cfg = StudentConfig.from_dict(config.get("student"), f"{folder / CONFIG_FILE}: field 'student'")
         try:
-            task = VelocityConfig.from_dict(config["task"])
-            cfg = cfg.resolved(task)
+            skill = cfg.student_skill
+            task = skill.read_task(config["task"])
+            cfg = cfg.resolved(task, skill)
             saved = torch.load(folder / STUDENT_FILE, map_location="cpu", weights_only=True)
             net = StudentNet(saved["input_dim"], saved["output_dim"], cfg.hidden)
             net.load_state_dict(saved["state_dict"])
@@ -328,6 +369,7 @@ class StudentController:
     def targets(self, state: RobotState) -> np.ndarray:
         """The 27 position targets (rad / m) for ``state``."""
         n = self.student.cfg.history + 1
+        reference = self.student.cfg.student_skill.reference
         for key, value in self._sample(state).items():
             window = self._windows[key]
             while len(window) < n - 1:  # before the first frame: the first frame (the loaders clamp)
@@ -338,9 +380,9 @@ class StudentController:
         }
         if JOINT_COMMANDS in self._windows:
             sent = list(self._sent)
-            missing = n - 1 - len(sent)  # periods before the episode's first: the default pose
+            missing = n - 1 - len(sent)  # periods before the episode's first: the reference pose
             pad = [True] * missing + [False] * len(sent) + [False]
-            rows = [DEFAULT_POSE] * missing + sent + [DEFAULT_POSE]  # the last (now) is not read
+            rows = [reference] * missing + sent + [reference]  # the last (now) is not read
             batch[JOINT_COMMANDS] = np.stack(rows)[None]
             batch[f"{JOINT_COMMANDS}_is_pad"] = np.array(pad)[None]
         batch["timestamp"] = np.array([self.step * self.dt])
@@ -350,3 +392,10 @@ class StudentController:
         self._sent.append(out)
         self.step += 1
         return out
+
+    def record_sent(self, targets: np.ndarray) -> None:
+        """Replace this period's targets with those actually sent (27,) rad / m, e.g. clipped
+        to the joint limits: the next periods' input reads what was sent, as the dataset's
+        ``observation.joint_commands`` holds it."""
+        if self._sent:
+            self._sent[-1] = np.asarray(targets, np.float64).copy()

@@ -28,12 +28,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from envs.velocity_task import VelocityConfig
 from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import check_output
 from handroid_data.feature_keys import ACTION, JOINT_COMMANDS
 from handroid_data.window_loader import WindowDataset
-from policies.distill.dataset import append_rollouts, read_distill_meta
+from policies.distill.dataset import append_rollouts, dataset_skill, read_distill_meta
 from policies.distill.rollout import RolloutSettings, record_rollouts
 from policies.distill.student import (
     Student,
@@ -151,11 +150,11 @@ def train_distill(
         raise StudentError(f"out: {out}: holds a student already; expected a new folder")
     meta = read_distill_meta(dataset)
     teacher = Path(teacher_dir or meta["teacher"])
-    task = VelocityConfig.from_dict(meta["task"])
-    cfg = cfg.resolved(task)
-    clock_period = cfg.clock_period or task.gait_period
+    skill, task = dataset_skill(dataset, meta)
+    cfg = cfg.resolved(task, skill)
+    clock_period = cfg.clock_period or skill.clock_period(task)
     torch.manual_seed(seed)
-    record: dict = {"dataset": str(dataset), "teacher": str(teacher), "stages": []}
+    record: dict = {"skill": skill.name, "dataset": str(dataset), "teacher": str(teacher), "stages": []}
     curve: list[dict] = []
     started = time.perf_counter()
 

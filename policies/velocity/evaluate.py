@@ -80,10 +80,15 @@ class Controller(Protocol):
 
 def load_controller(folder: Path) -> tuple[Controller, VelocityConfig]:
     """The controller of a velocity policy or of a student distilled from one, and the task."""
-    from policies.distill.student import Student, StudentController, is_student_folder
+    from policies.distill.student import Student, StudentController, StudentError, is_student_folder
 
     if is_student_folder(folder):
         student = Student.load(folder)
+        if student.cfg.skill != "velocity":
+            raise StudentError(
+                f"{folder}: a student of a {student.cfg.skill!r} teacher, not of a velocity teacher"
+                + (" (`handroid eval reorient` evaluates it)" if student.cfg.skill == "reorient" else "")
+            )
         return StudentController(student), student.task
     policy = VelocityPolicy.load(folder)
     return VelocityController(policy), policy.task
