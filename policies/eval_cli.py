@@ -89,8 +89,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     v.add_argument("--out", type=Path, required=True)
     v.set_defaults(run=_eval_velocity)
 
-    r = sub.add_parser("reorient", help="a cube reorientation teacher on randomised held-out episodes")
-    r.add_argument("--policy", type=Path, required=True, help="policy folder (handroid train reorient --out)")
+    r = sub.add_parser(
+        "reorient", help="a cube reorientation teacher or student on randomised held-out episodes"
+    )
+    r.add_argument(
+        "--policy",
+        type=Path,
+        required=True,
+        help="policy folder (handroid train reorient --out, or a student of handroid train distill)",
+    )
+    r.add_argument(
+        "--teacher",
+        type=Path,
+        default=None,
+        help="with a student: the teacher run on the same episodes (default: the one it names)",
+    )
     r.add_argument("--episodes", type=int, default=50)
     r.add_argument("--seconds", type=float, default=20.0, help="episode length (s)")
     r.add_argument("--seed", type=int, default=0, help="evaluation seed (streams disjoint from training's)")
@@ -222,6 +235,7 @@ def _eval_reorient(args: argparse.Namespace) -> int:
         args.out,
         ReorientRandomization.none() if args.nominal else None,
         args.record,
+        args.teacher,
     )
     print(results_line(payload))
     print(f"wrote {args.out / 'results.json'}, cube_yaw.png")

@@ -36,7 +36,8 @@ from envs.reorient_scene import CUBE_EDGE
 from envs.reorient_task import ReorientRandomization, joint_targets
 from handroid_data.errors import check_output
 from handroid_data.rotations import quat_apply
-from policies.reorient.policy import ReorientPolicy
+from handroid_data.topics import POINT_COUNT
+from policies.reorient.driver import ReorientDriver, TeacherDriver, load_driver
 from policies.rl_training import PolicyFolderError
 
 EVAL_STREAM = 7_919_004
@@ -64,43 +65,63 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
 
 
 def cube_points(edge: float) -> np.ndarray:
-    """Points (98, 3) on the surface of a cube of ``edge`` m, cube frame: the surface nodes of
-    a 5 x 5 x 5 lattice."""
-    g = np.linspace(-0.5, 0.5, 5)
-    lattice = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
-    return edge * lattice[np.abs(lattice).max(axis=1) > 0.49]
+    """Points (:data:`~handroid_data.topics.POINT_COUNT`, 3) on the surface of a cube of ``edge``
+    m, cube frame: uniform on its six faces, the same points every call (a fixed draw), as the
+    real pipeline samples the scanned mesh's surface."""
+    rng = np.random.default_rng(0)
+    face = rng.integers(0, 6, POINT_COUNT)
+    uv = rng.uniform(-0.5, 0.5, (POINT_COUNT, 2))
+    axis, sign = face // 2, np.where(face % 2 == 0, -0.5, 0.5)
+    points = np.empty((POINT_COUNT, 3))
+    for a in range(3):
+        others = [b for b in range(3) if b != a]
+        rows = axis == a
+        points[rows, a] = sign[rows]
+        points[np.ix_(rows, others)] = uv[rows]
+    return edge * points
 
 
 def run_episode(
-    policy: ReorientPolicy,
+    driver: ReorientDriver,
     seconds: float,
     seed: np.random.SeedSequence,
     randomization: ReorientRandomization,
     writer=None,
+    teacher: TeacherDriver | None = None,
+    cloud: bool = True,
 ) -> EpisodeTrace:
-    """Drive a fresh one-hand env with ``policy`` for ``seconds`` (less if the cube falls).
+    """Drive a fresh one-hand env with ``driver`` for ``seconds`` (less if the cube falls).
 
     Args:
-        policy: the teacher.
+        driver: the teacher or a student (:mod:`policies.reorient.driver`).
         seconds: the episode's length, s.
         seed: draws the physics and the start state.
         randomization: the ranges they are drawn from.
         writer: an ``EpisodeWriter``: per tick, at the state's time, the joint states, the
-            targets sent for that state and the cube's pose and surface points; then the end
-            event.
+            targets sent for that state, the cube's pose and surface points and (with
+            ``teacher`` or when the driver is the teacher) the teacher's targets for the state
+            on ``/teacher/joint_commands``; then the end event.
+        teacher: labels the states the driver visits (DAgger); it sees the action sent before.
+        cloud: record the cube's surface points (``handroid viz`` draws the cube from them; a
+            distillation dataset needs only its pose).
     """
-    task = dataclasses.replace(policy.task, episode_s=seconds + 1.0, randomization=randomization)
+    task = dataclasses.replace(driver.task, episode_s=seconds + 1.0, randomization=randomization)
     env = ReorientEnv(1, task, seed, nthread=1)
     sim, dt = env.sim, env.dt
-    points = cube_points(CUBE_EDGE * env.size_scale[0])
+    points = cube_points(CUBE_EDGE * env.size_scale[0]) if cloud else None
     effort = sim.batch.bind("actuator_force")
     obs = env.get_observations()["policy"].numpy()
+    driver.reset()
+    labels = teacher is not None or isinstance(driver, TeacherDriver)
     rows, goals, fell_at = [], 0, None
     for k in range(int(round(seconds / dt))):
-        action = policy(obs)
+        action = driver.act(env, obs)
         targets = joint_targets(env.task, action)[0]
         if writer is not None:
             _log_tick(writer, k * dt, env, targets, effort[0, :27], points)
+            if labels:
+                label = targets if teacher is None else joint_targets(env.task, teacher.act(env, obs))[0]
+                writer.log_teacher_joint_commands(k * dt, label)
         obs_td, _, done, extras = env.step(torch.from_numpy(action.astype(np.float32)))
         log = extras["log"]
         goals += int(round(log["/error/goals"]))
@@ -124,18 +145,23 @@ def run_episode(
     )
 
 
-def _log_tick(writer, t: float, env: ReorientEnv, targets: np.ndarray, effort, points: np.ndarray) -> None:
-    """Joint states, the targets sent, the cube's world pose and its surface points (world)."""
+def _log_tick(
+    writer, t: float, env: ReorientEnv, targets: np.ndarray, effort, points: np.ndarray | None
+) -> None:
+    """Joint states, the targets sent, the cube's world pose and its surface points (world;
+    none with ``points`` ``None``)."""
     sim = env.sim
     writer.log_joint_states(t, sim.joint_pos[0], sim.joint_vel[0], effort)
     writer.log_joint_commands(t, targets)
     pose = sim.cube_qpos[0]
     writer.log_pose("/object/pose", t, pose[:3], pose[3:])
-    writer.log_points(t, pose[:3] + quat_apply(np.broadcast_to(pose[3:], (len(points), 4)), points))
+    if points is not None:
+        writer.log_points(t, pose[:3] + quat_apply(np.broadcast_to(pose[3:], (len(points), 4)), points))
 
 
-def open_recording(path: Path, seed: int):
-    """An ``EpisodeWriter`` for a hand rollout (``run_episode(..., writer=...)``)."""
+def open_recording(path: Path, seed: int, overwrite: bool = True):
+    """An ``EpisodeWriter`` for a hand rollout (``run_episode(..., writer=...)``); an existing
+    file at ``path`` is replaced only with ``overwrite``."""
     from handroid_data.episode_metadata import EpisodeMetadata
     from handroid_data.episode_writer import EpisodeWriter
 
@@ -143,7 +169,59 @@ def open_recording(path: Path, seed: int):
         embodiment="hand", task="reorient the cube", object="cube", source="policy", seed=seed
     )
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    return EpisodeWriter(path, meta, overwrite=True)
+    return EpisodeWriter(path, meta, overwrite=overwrite)
+
+
+def _run_episodes(
+    driver: ReorientDriver,
+    episodes: int,
+    seconds: float,
+    seed: int,
+    r: ReorientRandomization,
+    record_to: Path | None,
+) -> list[EpisodeTrace]:
+    """``episodes`` episodes on the evaluation seeds (recorded into ``record_to``, if given)."""
+    traces = []
+    for i in range(episodes):
+        writer = open_recording(record_to / f"reorient_{i:03d}.mcap", seed) if record_to else None
+        try:
+            traces.append(
+                run_episode(driver, seconds, np.random.SeedSequence([EVAL_STREAM, seed, i]), r, writer)
+            )
+        finally:
+            if writer is not None:
+                writer.close()
+    return traces
+
+
+def episode_figures(traces: list[EpisodeTrace], seconds: float) -> dict:
+    """Goals, rotation rates and falls of ``traces`` (module docstring); the median time to
+    fall counts an episode the cube stayed in for its whole ``seconds``."""
+    rates = [float(np.mean(t.normal_rate)) for t in traces]
+    fall_times = [t.fell_at if t.fell_at is not None else seconds for t in traces]
+    return {
+        "goals": [t.goals for t in traces],
+        "mean_goals": float(np.mean([t.goals for t in traces])),
+        "median_goals": float(np.median([t.goals for t in traces])),
+        "rotation_rate_rad_s": rates,
+        "mean_rotation_rate_rad_s": float(np.mean(rates)),
+        "time_to_fall_s": [t.fell_at for t in traces],
+        "median_time_to_fall_s": float(np.median(fall_times)),
+        "falls": sum(t.fell_at is not None for t in traces),
+    }
+
+
+def named_teacher(student) -> Path | None:
+    """The teacher folder a student names (its ``config.json`` ``teacher``; a relative path is
+    relative to the student's folder, as a shipped student names its shipped teacher), or
+    ``None`` where that folder does not exist here."""
+    named = student.record.get("teacher")
+    if not named:
+        return None
+    path = Path(named)
+    if not path.is_absolute() and student.folder is not None:
+        path = Path(student.folder) / path
+    return path.resolve() if path.is_dir() else None
 
 
 def evaluate_reorient(
@@ -154,48 +232,47 @@ def evaluate_reorient(
     out: Path,
     randomization: ReorientRandomization | None = None,
     record: bool = False,
+    teacher_dir: Path | None = None,
 ) -> dict:
     """Run ``episodes`` episodes, write ``out/results.json`` and ``out/cube_yaw.png`` (and with
     ``record`` ``out/reorient_<i>.mcap``); return the payload. ``randomization``: default the
-    policy's training ranges."""
+    policy's training ranges. ``policy_dir`` holds a teacher or a student; a student is
+    compared with ``teacher_dir`` (default: the teacher it was distilled from, where that
+    folder exists, :func:`named_teacher`) on the same episodes: ``teacher`` holds its figures and
+    ``student_to_teacher_rate`` the ratio of the mean rotation rates."""
     from policies.reorient.plot import plot_yaw
 
     if episodes < 1 or not seconds > 0:
         raise PolicyFolderError(f"episodes, seconds: expected >= 1 and > 0, got {episodes}, {seconds}")
     check_output(out, "out", folder=True, error=PolicyFolderError)
-    policy = ReorientPolicy.load(Path(policy_dir))
-    r = randomization if randomization is not None else policy.task.randomization
+    driver = load_driver(Path(policy_dir))
+    task = driver.task
+    r = randomization if randomization is not None else task.randomization
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    traces = []
-    for i in range(episodes):
-        writer = open_recording(out / f"reorient_{i:03d}.mcap", seed) if record else None
-        try:
-            traces.append(
-                run_episode(policy, seconds, np.random.SeedSequence([EVAL_STREAM, seed, i]), r, writer)
-            )
-        finally:
-            if writer is not None:
-                writer.close()
-    rates = [float(np.mean(t.normal_rate)) for t in traces]
+    traces = _run_episodes(driver, episodes, seconds, seed, r, out if record else None)
+    kind = "teacher" if isinstance(driver, TeacherDriver) else "student"
     payload = {
         "policy": str(policy_dir),
+        "kind": kind,
         "episodes": episodes,
         "seconds": seconds,
         "seed": seed,
         "eval_seeds": f"SeedSequence([{EVAL_STREAM}, {seed}, i]) for episode i < {episodes}",
-        "success_tolerance_rad": policy.task.success_tolerance,
-        "goal_step_deg": policy.task.goal_step_deg,
-        "goals": [t.goals for t in traces],
-        "mean_goals": float(np.mean([t.goals for t in traces])),
-        "rotation_rate_rad_s": rates,
-        "mean_rotation_rate_rad_s": float(np.mean(rates)),
-        "time_to_fall_s": [t.fell_at for t in traces],
-        "falls": sum(t.fell_at is not None for t in traces),
+        "success_tolerance_rad": task.success_tolerance,
+        "goal_step_deg": task.goal_step_deg,
+        **episode_figures(traces, seconds),
         "randomization": asdict(r),
     }
+    if kind == "student":
+        teacher_dir = teacher_dir or named_teacher(driver.controller.student)
+        if teacher_dir is not None:
+            teacher = _run_episodes(load_driver(Path(teacher_dir)), episodes, seconds, seed, r, None)
+            payload["teacher"] = {"policy": str(teacher_dir), **episode_figures(teacher, seconds)}
+            rate = payload["teacher"]["mean_rotation_rate_rad_s"]
+            payload["student_to_teacher_rate"] = payload["mean_rotation_rate_rad_s"] / rate if rate else None
     (out / "results.json").write_text(json.dumps(payload, indent=1))
-    plot_yaw(traces, out / "cube_yaw.png", title=f"reorientation teacher: {Path(policy_dir).name}")
+    plot_yaw(traces, out / "cube_yaw.png", title=f"reorientation {kind}: {Path(policy_dir).name}")
     return payload
 
 
@@ -204,5 +281,11 @@ def results_line(payload: dict) -> str:
     return (
         f"{payload['episodes']} episodes of {payload['seconds']:g} s: {payload['mean_goals']:.2f} goals "
         f"per episode, {payload['mean_rotation_rate_rad_s']:.3f} rad/s about the palm normal, "
-        f"{payload['falls']}/{payload['episodes']} dropped"
+        f"{payload['falls']}/{payload['episodes']} dropped (median time to fall "
+        f"{payload['median_time_to_fall_s']:.1f} s)"
+        + (
+            f"; {payload['student_to_teacher_rate']:.0%} of the teacher's rate"
+            if payload.get("student_to_teacher_rate") is not None
+            else ""
+        )
     )
