@@ -197,3 +197,20 @@ def test_bad_inputs_get_named_errors(collected, tmp_path, capsys):
     code = main(["eval", "reorient", "--policy", str(velocity_student), "--episodes", "1", "--seconds",
                  "0.1", "--out", str(tmp_path / "e")])  # fmt: skip
     assert code == 2 and "not of a reorientation teacher" in capsys.readouterr().err
+
+
+def test_the_shipped_student_turns_the_cube_on_joint_encoders_alone():
+    """The shipped student loads, names its shipped teacher, reads no object state, and one
+    second of a nominal episode turns the cube in the goals' sense without dropping it."""
+    from envs.reorient_task import ReorientRandomization
+    from policies.reorient.driver import StudentDriver, load_driver
+    from policies.reorient.evaluate import named_teacher, run_episode
+
+    driver = load_driver(ASSETS / "reorient_student")
+    assert isinstance(driver, StudentDriver)
+    student = driver.controller.student
+    assert student.cfg.features() == [STATE, JOINT_COMMANDS]
+    assert named_teacher(student) == TEACHER.resolve()
+    trace = run_episode(driver, 1.0, np.random.SeedSequence([5, 0]), ReorientRandomization.none())
+    assert trace.fell_at is None
+    assert np.mean(trace.normal_rate) > 0.5  # rad/s (the 50-episode evaluation: 3.1)
