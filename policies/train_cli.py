@@ -68,6 +68,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(0: none; default: the preset's)",
     )
     p.add_argument(
+        "--randomize",
+        default=None,
+        metavar="PRESET|KEY=VALUE,...",
+        help="train under a grasp perturbation (as eval grasp --perturb): its pose-estimate error "
+        "moves each window's cloud; physics, servo and latency errors enter through demonstrations "
+        "recorded under them (handroid collect grasp --perturb)",
+    )
+    p.add_argument(
         "--radial-frame",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -211,6 +219,8 @@ def _train(args: argparse.Namespace) -> int:
             if args.init is not None:
                 raise HandroidError(f"{flag}: expected none with --init (the checkpoint's is used)")
             overrides[key] = value
+    if args.randomize is not None:
+        overrides.update(_randomize_overrides(args.randomize))
     if args.init is not None:
         cfg = finetune_config(args.init, **overrides)
     else:
@@ -223,6 +233,31 @@ def _train(args: argparse.Namespace) -> int:
     summary = train(cfg, args.dataset, args.out, args.resume, not args.no_progress, max_seconds, args.init)
     print(summary.line())
     return 0
+
+
+def _randomize_overrides(text: str) -> dict:
+    """The grasp-config fields ``--randomize`` sets: the perturbation's pose-estimate error
+    (drawn once per training window). The rest of a perturbation (its re-draw rate and
+    latency, physics, servos, control latency) cannot act on recorded windows: a note names
+    it, and a perturbation with no pose error is an error."""
+    from envs.grasp_perturbation import parse_perturbation
+    from handroid_data.errors import HandroidError
+
+    perturbation = parse_perturbation(text, "--randomize")
+    applied = ("pose_pos_mm", "pose_rot_deg")
+    not_applied = sorted(k for k in perturbation.changes() if k not in applied)
+    elsewhere = (
+        f"{', '.join(not_applied)} act on the rollout, not on recorded windows: record the "
+        f"demonstrations under them (handroid collect grasp --perturb {text})"
+    )
+    if not any(k in perturbation.changes() for k in applied):
+        raise HandroidError(
+            f"--randomize {text!r}: expected a pose-estimate error (pose_pos_mm, pose_rot_deg) to "
+            "train under" + (f"; {elsewhere}" if not_applied else "")
+        )
+    if not_applied:
+        print(f"--randomize: the pose-estimate error moves each training window's cloud; {elsewhere}")
+    return {"pose_error_mm": perturbation.pose_pos_mm, "pose_error_deg": perturbation.pose_rot_deg}
 
 
 def _train_track(args: argparse.Namespace) -> int:
@@ -259,10 +294,10 @@ def _check_sizes(args: argparse.Namespace) -> None:
 
 
 def _train_distill(args: argparse.Namespace) -> int:
-    from handroid_data.errors import HandroidError
+    from handroid_data.errors import HandroidError, read_json
     from policies.distill.dataset import dataset_skill
-    from policies.distill.student import StudentConfig
-    from policies.distill.training import DaggerSettings, train_distill
+    from policies.distill.student import StudentConfig, StudentError
+    from policies.distill.training import DaggerSettings, check_student_out, train_distill
 
     if args.dagger_rounds < 0:
         raise HandroidError(f"--dagger-rounds: expected an integer >= 0, got {args.dagger_rounds}")
@@ -270,9 +305,13 @@ def _train_distill(args: argparse.Namespace) -> int:
         raise HandroidError(f"--dagger-episodes: expected an integer >= 1, got {args.dagger_episodes}")
     if not args.dagger_seconds > 0:
         raise HandroidError(f"--dagger-seconds: expected a positive number, got {args.dagger_seconds}")
+    check_student_out(args.out)
+    raw = None
+    if args.student is not None:
+        raw = read_json(args.student, "no such student configuration file", StudentError)
     skill, _ = dataset_skill(args.dataset)
     base = StudentConfig.for_skill(skill)
-    cfg = base if args.student is None else StudentConfig.from_file(args.student, base)
+    cfg = base if raw is None else StudentConfig.from_dict(raw, str(args.student), base)
     dagger = DaggerSettings(args.dagger_rounds, args.dagger_episodes, args.dagger_seconds, args.seed)
     student = train_distill(args.dataset, cfg, args.out, dagger, args.teacher, args.seed)
     print(f"student in {args.out} ({student.record['wall_seconds']:.0f} s)")

@@ -118,11 +118,10 @@ class StudentConfig:
         return skill_named(self.skill, "StudentConfig: skill", StudentError)
 
     @classmethod
-    def from_file(cls, path: Path, base: StudentConfig | None = None) -> StudentConfig:
-        """The configuration in the JSON file ``path`` (fields not given keep ``base``'s, by
-        default the dataclass's)."""
+    def from_file(cls, path: Path) -> StudentConfig:
+        """The configuration in the JSON file ``path`` (fields not given keep their defaults)."""
         raw = read_json(path, "no such student configuration file", StudentError)
-        return cls.from_dict(raw, str(path), base)
+        return cls.from_dict(raw, str(path))
 
     @classmethod
     def from_dict(

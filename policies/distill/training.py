@@ -133,6 +133,14 @@ def fit(
     return rows
 
 
+def check_student_out(out: Path) -> Path:
+    """``out`` as a folder a new student can be written to (a named error otherwise)."""
+    out = check_output(out, "out", folder=True, error=StudentError)
+    if (out / "student.pt").exists():
+        raise StudentError(f"out: {out}: holds a student already; expected a new folder")
+    return out
+
+
 def train_distill(
     dataset: Path,
     cfg: StudentConfig,
@@ -145,9 +153,7 @@ def train_distill(
     """Behaviour cloning on ``dataset``, then ``dagger.rounds`` DAgger rounds; the student is
     written to ``out`` (and after behaviour cloning to ``out/bc``). ``teacher_dir`` overrides
     the teacher the dataset names."""
-    dataset, out = Path(dataset), check_output(out, "out", folder=True, error=StudentError)
-    if (out / "student.pt").exists():
-        raise StudentError(f"out: {out}: holds a student already; expected a new folder")
+    dataset, out = Path(dataset), check_student_out(out)
     meta = read_distill_meta(dataset)
     teacher = Path(teacher_dir or meta["teacher"])
     skill, task = dataset_skill(dataset, meta)
