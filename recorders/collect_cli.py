@@ -25,10 +25,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2, help="parallel recording processes")
     p.add_argument("--out", type=Path, required=True, help="folder: episodes/ (MCAP) and dataset/ (LeRobot)")
+    p.add_argument(
+        "--perturb",
+        default=None,
+        metavar="PRESET|KEY=VALUE,...",
+        help="record under a grasp perturbation (as eval grasp --perturb): the physics, servos and "
+        "latencies drawn per trial; the recording holds the pose estimate and its cloud",
+    )
     p.set_defaults(run=_collect)
 
 
 def _collect(args: argparse.Namespace) -> int:
+    from envs.grasp_perturbation import parse_perturbation
     from handroid_data.convert import convert
     from handroid_data.errors import HandroidError, check_output
     from recorders.grasp_demos import run_trials
@@ -40,7 +48,12 @@ def _collect(args: argparse.Namespace) -> int:
     check_output(args.out / "dataset", "--out", new=True)
     episodes = args.out / "episodes"
     episodes.mkdir(parents=True, exist_ok=True)
-    jobs = [(k, "collect", args.seed, t, str(episodes)) for k in keys for t in range(args.per_object)]
+    perturbation = None if args.perturb is None else parse_perturbation(args.perturb)
+    jobs = [
+        (k, "collect", args.seed, t, str(episodes), perturbation)
+        for k in keys
+        for t in range(args.per_object)
+    ]
     start = time.perf_counter()
     results = run_trials(jobs, args.workers)
     by_object: dict[str, list[bool]] = defaultdict(list)

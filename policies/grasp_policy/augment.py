@@ -14,6 +14,13 @@ arm in the states and actions (rad), and the flange poses of the flange action s
 and both rotation columns, :mod:`policies.grasp_policy.flange_space`) and its anchor point. The
 Handroid joints are unchanged.
 
+Pose-estimate error (:func:`pose_estimate_error`, issue 29's ``train grasp --randomize``): at
+deployment the cloud is the object's mesh placed at a pose estimate, off by millimetres and
+degrees. Each window's cloud is moved rigidly by one drawn error (a Gaussian translation per
+base axis and a rotation vector, about the cloud's bounding-box centre), and the anchor (the
+first frame's cloud centre, which the flange targets are relative to) by the same error, as it
+is computed from the erroneous estimate at deployment; the states and actions keep the truth.
+
 Resampling (:func:`resample_cloud`): an episode's cloud is one fixed draw of 512 surface points,
 so with 10 demonstrations per object the encoder sees 10 point sets of each; at deployment the
 draw is another. Each window's cloud is replaced by a bootstrap of its points (the same indices
@@ -88,3 +95,44 @@ def resample_cloud(batch: dict[str, Any], jitter: float, generator: torch.Genera
     index = torch.randint(n, (b, 1, n, 1), generator=generator).expand(-1, cloud.shape[1], -1, 3)
     noise = torch.randn(cloud.shape, generator=generator).clamp_(-3.0, 3.0) * jitter
     return {**batch, POINT_CLOUD: torch.gather(cloud, 2, index) + noise}
+
+
+def _rotation_matrices(rotvec: torch.Tensor) -> torch.Tensor:
+    """Rotation matrices ``(B, 3, 3)`` of rotation vectors ``(B, 3)`` rad (Rodrigues)."""
+    angle = rotvec.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    k = rotvec / angle
+    zero = torch.zeros_like(k[:, 0])
+    cross = torch.stack(
+        [zero, -k[:, 2], k[:, 1], k[:, 2], zero, -k[:, 0], -k[:, 1], k[:, 0], zero], dim=-1
+    ).reshape(-1, 3, 3)
+    sin, cos = torch.sin(angle)[..., None], torch.cos(angle)[..., None]
+    eye = torch.eye(3, dtype=rotvec.dtype).expand_as(cross)
+    return eye + sin * cross + (1.0 - cos) * (cross @ cross)
+
+
+def pose_estimate_error(
+    batch: dict[str, Any], pos_sigma: float, rot_sigma: float, generator: torch.Generator | None
+) -> dict[str, Any]:
+    """A copy of ``batch`` whose clouds ``(B, T, N, 3)`` (m, base frame) and anchors ``(B, 3)``
+    are moved by one pose error per window: a rotation vector with ``rot_sigma`` rad per base
+    axis about the window's first cloud's bounding-box centre, then a translation with
+    ``pos_sigma`` m per axis (Gaussian, clipped at three sigma); the batch itself when both
+    are 0."""
+    if pos_sigma <= 0.0 and rot_sigma <= 0.0:
+        return batch
+    cloud = batch[POINT_CLOUD].float()
+    b = cloud.shape[0]
+    shift = torch.randn(b, 3, generator=generator).clamp_(-3.0, 3.0) * pos_sigma
+    rot = _rotation_matrices(torch.randn(b, 3, generator=generator).clamp_(-3.0, 3.0) * rot_sigma)
+    first = cloud[:, 0]
+    centre = 0.5 * (first.amin(dim=1) + first.amax(dim=1))  # (B, 3)
+
+    def move(points: torch.Tensor) -> torch.Tensor:  # (B, ..., 3)
+        shape = points.shape
+        flat = points.reshape(b, -1, 3) - centre[:, None]
+        return (flat @ rot.transpose(1, 2) + centre[:, None] + shift[:, None]).reshape(shape)
+
+    out = {**batch, POINT_CLOUD: move(cloud)}
+    if ANCHOR in batch:
+        out[ANCHOR] = move(batch[ANCHOR].float())
+    return out

@@ -99,6 +99,12 @@ class GraspPolicyConfig:
     # m: with > 0 each training window's cloud is a bootstrap of its points jittered by this
     # (:func:`policies.grasp_policy.augment.resample_cloud`); 0: the recorded cloud as it is
     cloud_jitter: float = 0.0
+    # mm / deg: with > 0 each training window's cloud and anchor are moved rigidly by a drawn
+    # pose-estimate error of this standard deviation per base axis (translation / rotation
+    # vector; :func:`policies.grasp_policy.augment.pose_estimate_error`), as a FoundationPose
+    # estimate misplaces the mesh at deployment (``handroid train grasp --randomize``); 0: none
+    pose_error_mm: float = 0.0
+    pose_error_deg: float = 0.0
     # frames: with N > 0 the episode's clock (control steps since the start, the dataset's
     # frame_index, capped at N) is one more proprioceptive input per frame, so that the policy
     # knows how far along the grasp it is where the state alone does not say (the arm at rest
@@ -174,6 +180,12 @@ class GraspPolicyConfig:
                 "GraspPolicyConfig.cloud_jitter: expected a distance in [0, 0.01] m, "
                 f"got {self.cloud_jitter!r}"
             )
+        for name, top in (("pose_error_mm", 50.0), ("pose_error_deg", 45.0)):
+            value = getattr(self, name)
+            if not 0.0 <= value <= top:
+                raise GraspConfigError(
+                    f"GraspPolicyConfig.{name}: expected a value in [0, {top:g}], got {value!r}"
+                )
         if self.n_action > self.horizon - self.n_obs + 1:
             raise GraspConfigError(
                 f"GraspPolicyConfig.n_action: expected <= horizon - n_obs + 1 = "
@@ -227,6 +239,8 @@ class GraspPolicyConfig:
             "flange_frame": "current",
             "radial_frame": False,
             "cloud_jitter": 0.0,
+            "pose_error_mm": 0.0,
+            "pose_error_deg": 0.0,
         }
         data = {**old, **saved}
         names = {f.name: f for f in dataclasses.fields(cls)}

@@ -32,7 +32,7 @@ from handroid_data.atomic_file import atomic_output
 from handroid_data.errors import HandroidError, check_output
 from handroid_data.feature_keys import ACTION, EE_POSE, POINT_CLOUD, STATE
 from handroid_data.window_loader import WindowDataset, collate_windows
-from policies.grasp_policy.augment import random_turn, resample_cloud, turn_about_base
+from policies.grasp_policy.augment import pose_estimate_error, random_turn, resample_cloud, turn_about_base
 from policies.grasp_policy.batch_keys import ANCHOR, CLOCK, FLANGE_ACTION, FLANGE_STATE
 from policies.grasp_policy.config import GraspPolicyConfig
 from policies.grasp_policy.flange_space import ARM_DOF, flange_features, flange_targets
@@ -381,6 +381,9 @@ class GraspTrainer:
         batch = random_turn(batch, cfg.turn_augment, generator)
         if cfg.cloud_jitter > 0.0:
             batch = resample_cloud(batch, cfg.cloud_jitter, generator)
+        batch = pose_estimate_error(
+            batch, 1e-3 * cfg.pose_error_mm, math.radians(cfg.pose_error_deg), generator
+        )
         terms = self.model.batch_loss(batch, generator, self.task_head)
         loss = terms["denoise"]
         total = loss + cfg.task_loss_weight * terms["task"] if self.task_head is not None else loss
