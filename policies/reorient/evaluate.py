@@ -69,16 +69,9 @@ def cube_points(edge: float) -> np.ndarray:
     m, cube frame: uniform on its six faces, the same points every call (a fixed draw), as the
     real pipeline samples the scanned mesh's surface."""
     rng = np.random.default_rng(0)
-    face = rng.integers(0, 6, POINT_COUNT)
-    uv = rng.uniform(-0.5, 0.5, (POINT_COUNT, 2))
-    axis, sign = face // 2, np.where(face % 2 == 0, -0.5, 0.5)
-    points = np.empty((POINT_COUNT, 3))
-    for a in range(3):
-        others = [b for b in range(3) if b != a]
-        rows = axis == a
-        points[rows, a] = sign[rows]
-        points[np.ix_(rows, others)] = uv[rows]
-    return edge * points
+    points = rng.uniform(-0.5, 0.5, (POINT_COUNT, 3))
+    points[np.arange(POINT_COUNT), rng.integers(0, 3, POINT_COUNT)] = rng.choice([-0.5, 0.5], POINT_COUNT)
+    return edge * points  # each point on the face of a drawn axis and side
 
 
 def run_episode(
