@@ -42,8 +42,8 @@ class Skill:
     ``imus`` / ``command``: whether its rollouts record IMUs and a velocity command.
     ``student_defaults``: :class:`~policies.distill.student.StudentConfig` fields that differ
     from the dataclass's defaults for this skill. ``task_marker``: a field only this skill's
-    task has. The functions import their skill's modules when called, so that reading a
-    student does not load every skill's simulator.
+    task has. The functions import their skill's policy modules (teacher, rollouts) when called,
+    so that reading a student loads neither skill's teacher code.
     """
 
     name: str
