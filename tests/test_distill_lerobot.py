@@ -22,12 +22,7 @@ from test_deploy import _untrained_velocity_policy
 CLOCK_PERIOD = 0.6  # VelocityConfig().gait_period, the untrained teacher's
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")

@@ -18,13 +18,7 @@ from policies.grasp_policy.ensembling import EnsembleError, TemporalEnsembler
 from policies.grasp_policy.model import CheckpointError, GraspPolicyModel
 from policies.grasp_policy.normalizer import widened_stats
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def test_farthest_point_sample_spreads_points():

@@ -17,6 +17,7 @@ there were two). A teacher folder's skill is read from its task (:func:`teacher_
 
 from __future__ import annotations
 
+import importlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -86,40 +87,17 @@ class Skill:
             )
 
 
-def _velocity_task(raw: dict):
-    from envs.velocity_task import VelocityConfig
+def _lazy(module: str, name: str) -> Callable[..., Any]:
+    """A function that imports ``module`` when called and calls its ``name`` (dotted: an
+    attribute of a class, e.g. ``VelocityConfig.from_dict``)."""
 
-    return VelocityConfig.from_dict(raw)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        target: Any = importlib.import_module(module)
+        for part in name.split("."):
+            target = getattr(target, part)
+        return target(*args, **kwargs)
 
-
-def _velocity_teacher_task(folder: Path):
-    from policies.velocity.policy import VelocityPolicy
-
-    return VelocityPolicy.load(folder).task
-
-
-def _velocity_rollouts(*args, **kwargs):
-    from policies.distill.rollout import record_velocity_rollouts
-
-    return record_velocity_rollouts(*args, **kwargs)
-
-
-def _reorient_task(raw: dict):
-    from envs.reorient_task import ReorientConfig
-
-    return ReorientConfig.from_dict(raw)
-
-
-def _reorient_teacher_task(folder: Path):
-    from policies.reorient.policy import ReorientPolicy
-
-    return ReorientPolicy.load(folder).task
-
-
-def _reorient_rollouts(*args, **kwargs):
-    from policies.reorient.rollout import record_reorient_rollouts
-
-    return record_reorient_rollouts(*args, **kwargs)
+    return call
 
 
 def _skills() -> dict[str, Skill]:
@@ -138,12 +116,14 @@ def _skills() -> dict[str, Skill]:
         imus=True,
         command=True,
         task_marker="commands",
-        read_task=_velocity_task,
-        load_teacher_task=_velocity_teacher_task,
+        read_task=_lazy("envs.velocity_task", "VelocityConfig.from_dict"),
+        load_teacher_task=lambda folder: (
+            _lazy("policies.velocity.policy", "VelocityPolicy.load")(folder).task
+        ),
         teacher_roles=lambda task: tuple(task.controlled),
         default_roles=CONTROLLED_ROLES,
         clock_period=lambda task: float(task.gait_period),
-        record_rollouts=_velocity_rollouts,
+        record_rollouts=_lazy("policies.distill.rollout", "record_velocity_rollouts"),
     )
     reorient = Skill(
         name="reorient",
@@ -153,12 +133,14 @@ def _skills() -> dict[str, Skill]:
         imus=False,
         command=False,
         task_marker="goal_step_deg",
-        read_task=_reorient_task,
-        load_teacher_task=_reorient_teacher_task,
+        read_task=_lazy("envs.reorient_task", "ReorientConfig.from_dict"),
+        load_teacher_task=lambda folder: (
+            _lazy("policies.reorient.policy", "ReorientPolicy.load")(folder).task
+        ),
         teacher_roles=lambda task: hand_roles,
         default_roles=hand_roles,
         clock_period=lambda task: None,
-        record_rollouts=_reorient_rollouts,
+        record_rollouts=_lazy("policies.reorient.rollout", "record_reorient_rollouts"),
         student_defaults={"imus": (), "command": False, "clock": False},
     )
     return {s.name: s for s in (velocity, reorient)}
