@@ -1,14 +1,18 @@
 """``handroid task``: run a multi-phase task program in simulation.
 
-    handroid task long-horizon [--seed S] --out DIR [--record] [--until PHASE] [--walker DIR]
+    handroid task long-horizon [--seed S] --out DIR [--record] [--start-at PHASE] [--until PHASE]
+                               [--walker DIR]
 
 Runs the long-horizon task program (``docs/long_horizon.md``) once on the layout of ``--seed``
 (``EVAL_SEEDS`` 10000-10019 are held out for evaluation) and writes ``DIR/results.json`` (the
 layout, every phase's outcome, the run's reason); ``--record`` also writes the episode as
-``DIR/episode.mcap``; ``--until PHASE`` stops after that phase; ``--walker`` names the velocity
-policy (or distilled student) the humanoid walks with (default: the shipped teacher). Prints one
-line per phase and a summary. Exit status 0 when every phase run succeeded, 1 when a phase failed
-(a full run today: always, at the first phase not implemented yet), 2 on bad input.
+``DIR/episode.mcap``; ``--start-at PHASE`` starts at that phase from its nominal start state
+built from the layout (``policies/long_horizon/start_states.py``: a measurement of the phases
+from there, not of the whole sequence); ``--until PHASE`` stops after that phase; ``--walker``
+names the velocity policy (or distilled student) the humanoid walks with (default: the shipped
+teacher). Prints one line per phase and a summary. Exit status 0 when every phase run
+succeeded, 1 when a phase failed (a full run today: always, at the latest at ``pick_place``, not
+implemented yet), 2 on bad input.
 """
 
 from __future__ import annotations
@@ -45,6 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     long.add_argument("--out", type=Path, required=True, help="folder for results.json (and episode.mcap)")
     long.add_argument("--record", action="store_true", help="also record the episode as DIR/episode.mcap")
     long.add_argument(
+        "--start-at",
+        choices=PHASE_NAMES,
+        default=None,
+        help="start at this phase from its nominal start state built from the layout (default: the first)",
+    )
+    long.add_argument(
         "--until", choices=PHASE_NAMES, default=None, help="stop after this phase (default: run them all)"
     )
     long.add_argument(
@@ -61,6 +71,9 @@ def _run_long_horizon(args: argparse.Namespace) -> int:
     from handroid_data.atomic_file import atomic_output
 
     LongHorizonLayout.from_seed(args.seed)  # a bad seed fails here, before anything is written
+    if args.start_at is not None and args.until is not None:
+        if PHASE_NAMES.index(args.until) < PHASE_NAMES.index(args.start_at):
+            raise TaskCliError(f"until: expected {args.start_at!r} or a later phase, got {args.until!r}")
     out = check_output(args.out, "out", folder=True, error=TaskCliError)
     episode = out / "episode.mcap"
     if args.record and (episode.exists() or episode.with_name(episode.name + ".part").exists()):
@@ -74,13 +87,15 @@ def _run_long_horizon(args: argparse.Namespace) -> int:
         load_controller(args.walker)  # a bad folder fails here, before anything is written
         config = ProgramConfig(walk=WalkConfig(policy=args.walker))
     out.mkdir(parents=True, exist_ok=True)
-    result, layout = run_episode(args.seed, episode if args.record else None, config, args.until)
+    record = episode if args.record else None
+    result, layout = run_episode(args.seed, record, config, args.until, args.start_at)
     for phase in result.phases:
         mark = "ok  " if phase.success else "FAIL"
         print(f"{mark} {phase.name:<14} {phase.start_s:6.2f}-{phase.end_s:6.2f} s  {phase.reason}")
     summary = {
         "task": "long-horizon",
         "seed": args.seed,
+        "start_at": args.start_at,
         "until": args.until,
         "walker": str(config.walk.policy),
         "layout": asdict(layout),

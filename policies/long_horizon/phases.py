@@ -9,12 +9,14 @@
    the goal, under the velocity policy (:mod:`policies.long_horizon.walking`).
 3. ``push`` (implemented): walk the box into its goal region in the arm's workspace, keeping it
    on the line from the goal through its centre.
-4. ``dock``: switch back to the hand and re-dock on the flange (lying down, the arm brings the
-   magnet onto the plate).
+4. ``dock`` (implemented): the humanoid crouches onto its hands (keyframes of the pushup motion),
+   the FR3 brings the energised flange onto its back plate under IK, lifts it, and the robot
+   switches to the hand on the magnet (:mod:`policies.long_horizon.docking`).
 5. ``pick_place``: grasp the bottle and place it into the box.
 
-Phases 4-5 have their checks (tested on hand-built states) and no action yet, so a run that
-gets there fails at phase 4 with ``phase dock not implemented yet``.
+Phase 5 has its check (tested on hand-built states) and no action yet, so a run that gets there
+fails with ``phase pick_place not implemented yet``. A run can start at any phase from that
+phase's nominal start state (:mod:`policies.long_horizon.start_states`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from envs.arm_ik import ArmIK
 from envs.long_horizon_scene import BOX_BODY, BOX_GOAL_XY, LongHorizonLayout
 from envs.long_horizon_sim import LongHorizonSim
 from envs.long_horizon_task import (
@@ -39,7 +40,9 @@ from envs.long_horizon_task import (
     fallen,
 )
 from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
+from policies.long_horizon.docking import RETREAT_OFFSET, DockConfig, offset_flange_target, run_dock
 from policies.long_horizon.program import TASK_TEXT, Phase, PhaseContext, ProgramError, RunResult, run_program
+from policies.long_horizon.start_states import nominal_start
 from policies.long_horizon.walking import PushConfig, WalkConfig, navigation_route, push_box, walk_route
 
 PHASE_NAMES: tuple[str, ...] = ("switch_detach", "navigate", "push", "dock", "pick_place")
@@ -62,7 +65,7 @@ class SwitchDetachConfig:
     hang_s: float = 0.3
     land_s: float = 1.0
     retract_s: float = 1.0
-    retract_offset: tuple[float, float, float] = (0.0, -0.08, 0.05)
+    retract_offset: tuple[float, float, float] = RETREAT_OFFSET
 
     def __post_init__(self) -> None:
         for name in ("switch_s", "hang_s", "land_s", "retract_s"):
@@ -86,6 +89,7 @@ class ProgramConfig:
         switch_detach: the first phase's timing.
         walk: how the velocity policy is commanded (``navigate``, ``push``).
         push: how the box is pushed.
+        dock: the docking posture and the arm's approach.
     """
 
     timeouts: dict[str, float] = field(
@@ -101,6 +105,7 @@ class ProgramConfig:
     switch_detach: SwitchDetachConfig = field(default_factory=SwitchDetachConfig)
     walk: WalkConfig = field(default_factory=WalkConfig)
     push: PushConfig = field(default_factory=PushConfig)
+    dock: DockConfig = field(default_factory=DockConfig)
 
     def __post_init__(self) -> None:
         if sorted(self.timeouts) != sorted(PHASE_NAMES):
@@ -109,25 +114,10 @@ class ProgramConfig:
             )
 
 
-def _retract_target(sim: LongHorizonSim, offset: tuple[float, float, float]) -> np.ndarray:
-    """Arm joints (7, rad) that move the flange by ``offset`` (m, world = arm base) from where
-    its targets hold it now, keeping its orientation."""
-    ik = ArmIK()
-    q_now = sim.arm_targets
-    pos, quat = ik.flange_pose(q_now)
-    result = ik.solve(pos + np.asarray(offset), quat, q_init=q_now, max_iters=200)
-    if not result.converged:
-        raise ProgramError(
-            f"retract_offset: the flange cannot reach {np.round(pos + offset, 3).tolist()} m "
-            f"(IK error {result.position_error * 1000:.1f} mm)"
-        )
-    return result.q
-
-
 def run_switch_detach(ctx: PhaseContext, config: SwitchDetachConfig) -> None:
     """Phase 1's action: switch to the humanoid on the magnet, release, land, retract the arm."""
     sim = ctx.sim
-    retract = _retract_target(sim, config.retract_offset)
+    retract = offset_flange_target(sim, config.retract_offset)
     sim.switch_embodiment("humanoid", duration=config.switch_s)
     ctx.event("embodiment_switch", embodiment="humanoid")
     ctx.hold(config.hang_s)
@@ -167,14 +157,15 @@ def _fallen_once_free(sim: LongHorizonSim) -> str | None:
 
 
 def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...]:
-    """The task's five phases in order (:data:`PHASE_NAMES`), the first three with their actions."""
+    """The task's five phases in order (:data:`PHASE_NAMES`), the first four with their actions."""
     config = config or ProgramConfig()
     t, s = config.timeouts, config.settle_s
-    if config.switch_detach.action_s + s >= t["switch_detach"]:
-        raise ProgramError(
-            f"timeouts: switch_detach: expected more than the action and settling "
-            f"({config.switch_detach.action_s + s:g} s), got {t['switch_detach']:g} s"
-        )
+    for name, action_s in (("switch_detach", config.switch_detach.action_s), ("dock", config.dock.action_s)):
+        if action_s + s >= t[name]:
+            raise ProgramError(
+                f"timeouts: {name}: expected more than the action and settling "
+                f"({action_s + s:g} s), got {t[name]:g} s"
+            )
     return (
         Phase(
             "switch_detach",
@@ -203,7 +194,14 @@ def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...
             settle_s=s,
             abort=fallen,
         ),
-        Phase("dock", "switch back to the hand and re-dock on the flange", check_dock, t["dock"], settle_s=s),
+        Phase(
+            "dock",
+            "re-dock on the flange and switch back to the hand",
+            check_dock,
+            t["dock"],
+            run=partial(run_dock, config=config.dock),
+            settle_s=s,
+        ),
         Phase(
             "pick_place",
             "grasp the bottle and place it into the box",
@@ -215,30 +213,44 @@ def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...
 
 
 def run_episode(
-    seed: int, record: Path | None = None, config: ProgramConfig | None = None, until: str | None = None
+    seed: int,
+    record: Path | None = None,
+    config: ProgramConfig | None = None,
+    until: str | None = None,
+    start_at: str | None = None,
 ) -> tuple[RunResult, LongHorizonLayout]:
     """Run the program once on the layout of ``seed`` (:meth:`LongHorizonLayout.from_seed`).
 
     Args:
         seed: the layout's seed (``EVAL_SEEDS`` are held out for evaluation).
-        record: an MCAP file to record the episode to (source ``synthetic``, embodiment
-            ``hand`` at the start, object ``bottle``), or ``None``.
+        record: an MCAP file to record the episode to (source ``synthetic``, embodiment at the
+            start, object ``bottle``), or ``None``.
         config: the program's timeouts and phase settings.
         until: run the phases up to and including this one (one of :data:`PHASE_NAMES`);
-            ``None``: all.
+            ``None``: to the last.
+        start_at: start at this phase, from its nominal start state
+            (:func:`~policies.long_horizon.start_states.nominal_start`): a measurement of the
+            phases from there, not of the whole sequence; ``None``: the first phase.
 
     Returns:
         The run's result and the layout it ran on.
     """
-    if until is not None and until not in PHASE_NAMES:
-        raise ProgramError(f"until: expected one of {list(PHASE_NAMES)}, got {until!r}")
+    for name, value in (("until", until), ("start_at", start_at)):
+        if value is not None and value not in PHASE_NAMES:
+            raise ProgramError(f"{name}: expected one of {list(PHASE_NAMES)}, got {value!r}")
+    first = PHASE_NAMES.index(start_at) if start_at is not None else 0
+    last = PHASE_NAMES.index(until) if until is not None else len(PHASE_NAMES) - 1
+    if last < first:
+        raise ProgramError(f"until: expected {start_at!r} or a later phase, got {until!r}")
     layout = LongHorizonLayout.from_seed(seed)
     sim = LongHorizonSim(layout)
-    phases = long_horizon_phases(config)
-    if until is not None:
-        phases = phases[: PHASE_NAMES.index(until) + 1]
+    if start_at is not None:
+        nominal_start(sim, start_at)
+    phases = long_horizon_phases(config)[first : last + 1]
     if record is None:
         return run_program(sim, phases), layout
-    meta = EpisodeMetadata(embodiment="hand", task=TASK_TEXT, object="bottle", source="synthetic", seed=seed)
+    meta = EpisodeMetadata(
+        embodiment=sim.embodiment, task=TASK_TEXT, object="bottle", source="synthetic", seed=seed
+    )
     with EpisodeWriter(record, meta) as writer:
         return run_program(sim, phases, writer), layout

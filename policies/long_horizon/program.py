@@ -170,6 +170,10 @@ class PhaseContext:
         self.state = self.sim.step()
         return self.state
 
+    def fail(self, reason: str) -> None:
+        """End the phase now as failed, with the reason ``phase NAME failed: reason``."""
+        raise _PhaseStop(f"phase {self.phase.name} failed: {reason}")
+
     def hold(self, seconds: float) -> None:
         """Keep every target for ``seconds`` s."""
         for _ in range(int(round(seconds / self.sim.control_dt))):

@@ -1,0 +1,88 @@
+"""The long-horizon dock phase (arm-side docking under IK onto the crouched humanoid's plate) and
+the phases' nominal start states (``--start-at``)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from envs.long_horizon_scene import BOX_GOAL_XY, LongHorizonLayout
+from envs.long_horizon_sim import LongHorizonSim
+from envs.long_horizon_task import check_dock, check_navigate, check_push, check_switch_detach
+from handroid_data.cli import main
+from policies.long_horizon.docking import DockConfig, posture_poses
+from policies.long_horizon.phases import ProgramConfig, long_horizon_phases, run_episode
+from policies.long_horizon.program import ProgramError, run_program
+from policies.long_horizon.start_states import nominal_start
+
+
+@pytest.fixture(scope="module")
+def sim() -> LongHorizonSim:
+    return LongHorizonSim(LongHorizonLayout.from_seed(4))
+
+
+def test_each_start_state_passes_the_check_of_the_phase_before_it(sim: LongHorizonSim) -> None:
+    nominal_start(sim, "switch_detach")
+    assert check_dock(sim).passed, check_dock(sim).detail  # docked as a hand
+    nominal_start(sim, "navigate")
+    assert check_switch_detach(sim).passed, check_switch_detach(sim).detail
+    nominal_start(sim, "push")
+    assert check_navigate(sim).passed, check_navigate(sim).detail
+    nominal_start(sim, "dock")
+    assert check_push(sim).passed, check_push(sim).detail
+    box = sim.data.xpos[sim.model.body("push_box").id]
+    assert np.linalg.norm(box[:2] - BOX_GOAL_XY) < 0.005
+    nominal_start(sim, "pick_place")
+    assert check_dock(sim).passed, check_dock(sim).detail
+    assert np.linalg.norm(sim.data.xpos[sim.model.body("push_box").id][:2] - BOX_GOAL_XY) < 1e-6
+    with pytest.raises(ProgramError, match=r"start_at: expected one of \['switch_detach'.*got 'fly'"):
+        nominal_start(sim, "fly")
+
+
+@pytest.mark.slow
+def test_the_cli_docks_from_the_dock_start_state_and_writes_its_results(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    argv = ["task", "long-horizon", "--seed", "2", "--out", str(out), "--start-at", "dock", "--until", "dock"]
+    assert main(argv) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["start_at"] == "dock" and results["failed_phase"] is None
+    (dock,) = results["phases"]
+    assert dock["name"] == "dock" and dock["success"] and "magnet attached" in dock["detail"]
+    assert "ok   dock" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_an_approach_that_stops_outside_the_capture_distance_is_not_caught() -> None:
+    config = ProgramConfig(dock=DockConfig(approach_gap=0.008))
+    result, _ = run_episode(0, config=config, start_at="dock", until="dock")
+    assert not result.success and result.failed_phase == "dock"
+    assert result.reason.startswith("phase dock failed: the magnet did not catch the plate: 8.")
+    assert "(capture within 5 mm, 5 deg)" in result.reason
+
+
+def test_a_plate_out_of_reach_fails_the_dock_with_the_ik_error() -> None:
+    # The dock phase alone, started where the push starts: behind the box, ~1.1 m from the arm.
+    sim = LongHorizonSim(LongHorizonLayout.from_seed(0))
+    nominal_start(sim, "push")
+    result = run_program(sim, [p for p in long_horizon_phases() if p.name == "dock"])
+    assert result.reason.startswith("phase dock failed: the plate is out of the arm's reach: pre-dock")
+
+
+def test_dock_settings_and_start_options_are_checked(tmp_path) -> None:
+    with pytest.raises(ProgramError, match=r"DockConfig: lift: expected a positive number, got 0"):
+        DockConfig(lift=0)
+    with pytest.raises(ProgramError, match=r"expected a keyframe 'lie_flat', got \['arms_forward'"):
+        posture_poses(DockConfig().keyframes, ("stand", "lie_flat"))
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    with pytest.raises(ProgramError, match=r"field 'joint_names': expected the spec's 27 names"):
+        posture_poses(bad, ("stand",))
+    with pytest.raises(ProgramError, match=r"timeouts: dock: expected more than the action and settling"):
+        long_horizon_phases(replace(ProgramConfig(), timeouts={**ProgramConfig().timeouts, "dock": 5.0}))
+    with pytest.raises(ProgramError, match=r"until: expected 'dock' or a later phase, got 'push'"):
+        run_episode(0, start_at="dock", until="push")
+    with pytest.raises(ProgramError, match=r"start_at: expected one of .* got 'fly'"):
+        run_episode(0, start_at="fly")
