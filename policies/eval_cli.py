@@ -1,6 +1,7 @@
 """``handroid eval``: grasp controllers on held-out object poses (``grasp``), tracking policies on
 randomised held-out episodes beside open-loop playback (``track``), velocity policies under
-constant commands (``velocity``), cube reorientation teachers (``reorient``)."""
+constant commands (``velocity``), cube reorientation teachers (``reorient``), the long-horizon
+task program over held-out layouts (``long-horizon``)."""
 
 from __future__ import annotations
 
@@ -111,6 +112,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     r.add_argument("--record", action="store_true", help="write each rollout as an MCAP episode")
     r.add_argument("--out", type=Path, required=True)
     r.set_defaults(run=_eval_reorient)
+
+    h = sub.add_parser(
+        "long-horizon", help="the long-horizon task program on held-out layouts: per-phase success and time"
+    )
+    h.add_argument("--trials", type=int, default=20, help="trials, on layout seeds S, S+1, ... (default 20)")
+    h.add_argument(
+        "--seed", type=int, default=10000, help="first layout seed (default 10000: the held-out 10000-10019)"
+    )
+    h.add_argument(
+        "--start-at",
+        choices=("switch_detach", "navigate", "push", "dock", "pick_place"),
+        default=None,
+        help="start every trial at this phase from its nominal start state (a per-phase measurement)",
+    )
+    h.add_argument(
+        "--walker", type=Path, default=None, help="velocity policy or student folder (default: the shipped)"
+    )
+    h.add_argument("--record", action="store_true", help="write each trial as DIR/episodes/seed_S.mcap")
+    h.add_argument("--out", type=Path, required=True, help="folder for results.json and timeline.png")
+    h.set_defaults(run=_eval_long_horizon)
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -240,3 +261,24 @@ def _eval_reorient(args: argparse.Namespace) -> int:
     print(results_line(payload))
     print(f"wrote {args.out / 'results.json'}, cube_yaw.png")
     return 0
+
+
+def _eval_long_horizon(args: argparse.Namespace) -> int:
+    from handroid_data.errors import check_output
+    from policies.long_horizon.evaluate import evaluate_long_horizon, results_lines, trial_seeds
+    from policies.long_horizon.phases import ProgramConfig
+    from policies.long_horizon.program import ProgramError
+    from policies.long_horizon.walking import WalkConfig
+
+    trial_seeds(args.seed, args.trials)  # bad numbers fail here, before anything is written
+    out = check_output(args.out, "out", folder=True, error=ProgramError)
+    config = ProgramConfig()
+    if args.walker is not None:
+        from policies.velocity.evaluate import load_controller
+
+        load_controller(args.walker)  # a bad folder fails here, before anything runs
+        config = ProgramConfig(walk=WalkConfig(policy=args.walker))
+    payload = evaluate_long_horizon(args.trials, args.seed, out, args.start_at, config, args.record)
+    print("\n".join(results_lines(payload)))
+    print(f"wrote {out / 'results.json'}, timeline.png")
+    return 0 if payload["overall"]["succeeded"] == payload["trials"] else 1

@@ -321,6 +321,12 @@ CASES = [
     case("task long-horizon", "malformed", "--seed one --out {new}", "--seed", "one"),
     case("task long-horizon", "exists", "--out {txt}", "--out", "{txt}", "expected a folder"),
     case("task long-horizon", "exists", "--out {txt}/run", "--out", "{txt}"),
+    case("task long-horizon", "range", "--start-at dock --until push --out {new}", "--until", "push"),
+    case("task long-horizon", "malformed", "--start-at fly --out {new}", "--start-at", "fly"),
+    case("eval long-horizon", "range", "--trials 0 --out {new}", "--trials", "0"),
+    case("eval long-horizon", "range", "--seed -1 --out {new}", "--seed", "-1"),
+    case("eval long-horizon", "malformed", "--start-at fly --out {new}", "--start-at", "fly"),
+    case("eval long-horizon", "exists", "--out {txt}", "--out", "{txt}", "expected a folder"),
     # fake-bus
     case("fake-bus", "range", "--baud 0", "--baud"),
     case("fake-bus", "range", "--seconds -1", "--seconds"),
