@@ -440,7 +440,7 @@ def test_the_first_phase_switches_detaches_and_stands(tmp_path) -> None:
 
     phases = long_horizon_phases()
     assert [p.name for p in phases] == list(PHASE_NAMES) == list(task_cli.PHASE_NAMES)
-    assert all(p.run is not None for p in phases[:4]) and all(p.run is None for p in phases[4:])
+    assert all(p.run is not None for p in phases)
     sim, result, reader = _record(tmp_path, phases[:1], seed=5)
     first = result.phases[0]
     assert first.success and first.reason == "done", first.detail

@@ -62,20 +62,19 @@ def test_trial_seeds_follow_the_first_and_bad_numbers_are_named() -> None:
 
 @pytest.mark.slow
 def test_the_cli_writes_results_and_a_timeline_for_held_out_layouts(tmp_path, capsys) -> None:
-    # pick_place has no action yet: each trial fails at once with the reason, which is cheap.
+    # pick_place from its start state: the scripted grasp, about 3 s of CPU a trial.
     out = tmp_path / "eval"
     argv = ["eval", "long-horizon", "--trials", "2", "--start-at", "pick_place", "--out", str(out)]
     argv.append("--record")
-    assert main(argv) == 1
+    code = main(argv)
     results = json.loads((out / "results.json").read_text())
     assert results["seeds"] == [10000, 10001] and results["held_out"] and results["per_phase_measurement"]
-    assert list(results["phases"]) == ["pick_place"] and results["overall"]["succeeded"] == 0
-    assert results["failures"][0] == {
-        "seed": 10000,
-        "phase": "pick_place",
-        "reason": "phase pick_place not implemented yet",
-    }
+    assert list(results["phases"]) == ["pick_place"]
+    done = results["overall"]["succeeded"]
+    assert results["phases"]["pick_place"]["attempted"] == 2 and code == (0 if done == 2 else 1)
+    assert len(results["failures"]) == 2 - done
+    assert all(f["phase"] == "pick_place" for f in results["failures"])
     assert (out / "timeline.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in (out / "episodes").iterdir()) == ["seed_10000.mcap", "seed_10001.mcap"]
     printed = capsys.readouterr().out
-    assert "pick_place       0/2 (given the previous: 0%)" in printed and "overall          0/2" in printed
+    assert f"pick_place       {done}/2" in printed and f"overall          {done}/2" in printed

@@ -12,10 +12,11 @@
 4. ``dock`` (implemented): the humanoid crouches onto its hands (keyframes of the pushup motion),
    the FR3 brings the energised flange onto its back plate under IK, lifts it, and the robot
    switches to the hand on the magnet (:mod:`policies.long_horizon.docking`).
-5. ``pick_place``: grasp the bottle and place it into the box.
+5. ``pick_place`` (implemented, **scripted**, not the diffusion grasp policy): the re-docked hand
+   grasps the bottle from the side with a power grasp, the FR3 carries it over the box under IK
+   and lowers it in, the hand opens and withdraws (:mod:`policies.long_horizon.pick_place`).
 
-Phase 5 has its check (tested on hand-built states) and no action yet, so a run that gets there
-fails with ``phase pick_place not implemented yet``. A run can start at any phase from that
+Every phase has its action. A run can start at any phase from that
 phase's nominal start state (:mod:`policies.long_horizon.start_states`).
 """
 
@@ -41,6 +42,7 @@ from envs.long_horizon_task import (
 )
 from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
 from policies.long_horizon.docking import RETREAT_OFFSET, DockConfig, offset_flange_target, run_dock
+from policies.long_horizon.pick_place import PickPlaceConfig, run_pick_place
 from policies.long_horizon.program import TASK_TEXT, Phase, PhaseContext, ProgramError, RunResult, run_program
 from policies.long_horizon.start_states import nominal_start
 from policies.long_horizon.walking import PushConfig, WalkConfig, navigation_route, push_box, walk_route
@@ -90,6 +92,7 @@ class ProgramConfig:
         walk: how the velocity policy is commanded (``navigate``, ``push``).
         push: how the box is pushed.
         dock: the docking posture and the arm's approach.
+        pick_place: the scripted grasp and placing of the bottle.
     """
 
     timeouts: dict[str, float] = field(
@@ -106,6 +109,7 @@ class ProgramConfig:
     walk: WalkConfig = field(default_factory=WalkConfig)
     push: PushConfig = field(default_factory=PushConfig)
     dock: DockConfig = field(default_factory=DockConfig)
+    pick_place: PickPlaceConfig = field(default_factory=PickPlaceConfig)
 
     def __post_init__(self) -> None:
         if sorted(self.timeouts) != sorted(PHASE_NAMES):
@@ -157,10 +161,11 @@ def _fallen_once_free(sim: LongHorizonSim) -> str | None:
 
 
 def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...]:
-    """The task's five phases in order (:data:`PHASE_NAMES`), the first four with their actions."""
+    """The task's five phases in order (:data:`PHASE_NAMES`), each with its action."""
     config = config or ProgramConfig()
     t, s = config.timeouts, config.settle_s
-    for name, action_s in (("switch_detach", config.switch_detach.action_s), ("dock", config.dock.action_s)):
+    actions = {"switch_detach": config.switch_detach, "dock": config.dock, "pick_place": config.pick_place}
+    for name, action_s in ((n, a.action_s) for n, a in actions.items()):
         if action_s + s >= t[name]:
             raise ProgramError(
                 f"timeouts: {name}: expected more than the action and settling "
@@ -207,6 +212,7 @@ def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...
             "grasp the bottle and place it into the box",
             check_pick_place,
             t["pick_place"],
+            run=partial(run_pick_place, config=config.pick_place),
             settle_s=s,
         ),
     )
