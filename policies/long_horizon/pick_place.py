@@ -21,7 +21,7 @@ with the orientation slerped). Sequence (durations from :class:`PickPlaceConfig`
    ``carry_clearance`` above the walls, turned about the vertical by the bearing from the
    bottle to the box (the palm keeps facing away from the arm base).
 6. **Lower** until the bottle's bottom is ``release_height`` above the box's floor, **open**
-   the hand, **withdraw** along the palm normal, then rise out of the box.
+   the hand, **rise** ``rise`` straight up out of the box, then **withdraw** along the palm normal.
 
 World frame = arm base, z up; m, rad, s. Torso axes in the grasp: x = palm normal (toward the
 bottle), y down, z toward the thumb.
@@ -44,6 +44,8 @@ from handroid_data.arm_spec import ARM_HOME
 from handroid_data.spec import SPEC
 from policies.long_horizon.program import PhaseContext, ProgramError
 
+MAX_JOINT_STEP = 0.04
+"""Largest change (rad) of an arm joint target in one 20 ms control period (2 rad/s) on a line."""
 # Torso axes of the side grasp at bearing 0: x (palm normal) along +x, y down, z (thumb) to +y.
 _SIDE_AXES = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
@@ -68,7 +70,8 @@ class PickPlaceConfig:
         lift: rise with the bottle held.
         carry_clearance: bottle bottom above the box walls' top while carried over them.
         release_height: bottle bottom above the box's floor when the hand opens.
-        withdraw: how far the palm backs off along its normal after opening.
+        withdraw: how far the palm backs off along its normal after the rise.
+        rise: how far the open hand rises off the released bottle.
         carry_turns: the torso turns about the vertical tried over the box, in order, as
             fractions of the bearing from the bottle to the box (the first the arm reaches).
         clear_s, pre_grasp_s, descend_s, advance_s, close_s, lift_s, carry_s, lower_s, open_s,
@@ -89,6 +92,7 @@ class PickPlaceConfig:
     carry_clearance: float = 0.04
     release_height: float = 0.08
     withdraw: float = 0.06
+    rise: float = 0.15
     carry_turns: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0, 1.25)
     clear_s: float = 1.0
     pre_grasp_s: float = 2.5
@@ -110,6 +114,7 @@ class PickPlaceConfig:
             "lift",
             "carry_clearance",
             "withdraw",
+            "rise",
         )
         durations = tuple(n for n in self.__dataclass_fields__ if n.endswith("_s"))
         for name in (*positive, *durations):
@@ -216,7 +221,10 @@ def move_flange(
         s = 0.5 - 0.5 * math.cos(math.pi * k / steps)
         pos = start_pos + s * (goal[0] - start_pos)
         result = ik.solve(pos, _slerp(start_quat, goal[1], s), q_init=q, max_iters=30)
-        q, error = result.q, result.position_error
+        # At most MAX_JOINT_STEP per period: near a singularity the posture-free solve flipped
+        # between branches, the targets jumping 0.5 rad each period (the plate tore off).
+        q = q + np.clip(result.q - q, -MAX_JOINT_STEP, MAX_JOINT_STEP)
+        error = result.position_error
         joints = None if hand is None else hand[0] + s * (hand[1] - hand[0])
         ctx.tick(joint_targets=joints, arm_targets=q)
     return error
@@ -325,6 +333,10 @@ def run_pick_place(ctx: PhaseContext, config: PickPlaceConfig) -> None:
     ctx.event("task", text="release the bottle into the box", action="release")
     here = flange_for_torso(torso_for_bottle(floor), place_rot)
     move_flange(ctx, ik, here, config.open_s, (closed, opened))
-    back = torso_for_bottle(floor) - config.withdraw * place_rot[:, 0]
-    move_flange(ctx, ik, flange_for_torso(back, place_rot), config.withdraw_s)
-    move_flange(ctx, ik, flange_for_torso(back + [0.0, 0.0, 0.12], place_rot), config.rise_s)
+    # Straight up first: the open fingers slide up off the bottle. Backing off along the palm
+    # normal first drew the fingertips (beyond the bottle) through it and dragged the box 12 cm.
+    up = torso_for_bottle(floor) + [0.0, 0.0, config.rise]
+    move_flange(ctx, ik, flange_for_torso(up, place_rot), config.rise_s)
+    move_flange(
+        ctx, ik, flange_for_torso(up - config.withdraw * place_rot[:, 0], place_rot), config.withdraw_s
+    )
