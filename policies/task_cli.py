@@ -11,8 +11,8 @@ built from the layout (``policies/long_horizon/start_states.py``: a measurement 
 from there, not of the whole sequence); ``--until PHASE`` stops after that phase; ``--walker``
 names the velocity policy (or distilled student) the humanoid walks with (default: the shipped
 teacher). Prints one line per phase and a summary. Exit status 0 when every phase run
-succeeded, 1 when a phase failed (a full run today: always, at the latest at ``pick_place``, not
-implemented yet), 2 on bad input.
+succeeded, 1 when a phase failed (a full run today: always, at ``navigate``: the walking
+policy cannot turn round the obstacle), 2 on bad input.
 """
 
 from __future__ import annotations
