@@ -19,6 +19,7 @@ import numpy as np
 from envs.objects import OBJECTS, GraspObject, get_object
 from envs.scenes import build_scene
 from handroid_data.joint_addresses import joint_addresses
+from handroid_data.spec import SPEC
 
 LIFT_HEIGHT = 0.10  # m above the resting height
 HOLD_SECONDS = 2.0  # s held at that height
@@ -131,3 +132,28 @@ class SuccessMonitor:
         else:
             self._since = None
         return self.success
+
+
+def power_grasp(
+    leg_flex: tuple[float, float],
+    arm_flex: tuple[float, float],
+    thumb_flex: tuple[float, float, float],
+    closure: float = 1.0,
+) -> np.ndarray:
+    """Handroid joint targets (27, spec order; rad, m for the slides) from the open hand
+    (``closure`` 0: the hand default pose) to a power grasp (1): the two middle digits (the legs,
+    modules III and IV) flexed by ``leg_flex`` at their first two joints, the outer two (the
+    arms, II and V) by ``arm_flex``, the thumb (I) by ``thumb_flex`` (rad); every distal flexion
+    follows its middle joint (x 0.8), as the retargeter couples them."""
+    q = np.array(SPEC.default_pose("hand"))
+    closed = {
+        "m3_flex1": leg_flex[0], "m4_flex1": leg_flex[0], "m3_flex2": leg_flex[1], "m4_flex2": leg_flex[1],
+        "m2_flex1": arm_flex[0], "m5_flex1": arm_flex[0], "m2_flex2": arm_flex[1], "m5_flex2": arm_flex[1],
+        "m1_flex1": thumb_flex[0], "m1_flex2": thumb_flex[1], "m1_flex3": thumb_flex[2],
+    }  # fmt: skip
+    for name, value in closed.items():
+        k = SPEC.index(name)
+        q[k] += closure * (value - q[k])
+    for digit in ("m2", "m3", "m4", "m5"):
+        q[SPEC.index(f"{digit}_flex3")] = 0.8 * q[SPEC.index(f"{digit}_flex2")]
+    return q

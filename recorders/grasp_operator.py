@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from envs.grasp_task import ObjectPlacement
+from envs.grasp_task import ObjectPlacement, power_grasp
 from envs.objects import GraspObject, get_object
 from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
 from handroid_data.arm_spec import ARM_HOME
@@ -132,21 +132,9 @@ DURATION = sum(d for _, d in PHASES)
 
 
 def closed_pose(s: GraspStrategy, closure: float = 1.0) -> np.ndarray:
-    """Handroid joint targets (27,) for ``closure`` in [0, 1] from the open to the closed hand."""
-    q = np.array(SPEC.default_pose("hand"))
-    values = {
-        "m3_flex1": s.leg_flex[0], "m4_flex1": s.leg_flex[0],
-        "m3_flex2": s.leg_flex[1], "m4_flex2": s.leg_flex[1],
-        "m2_flex1": s.arm_flex[0], "m5_flex1": s.arm_flex[0],
-        "m2_flex2": s.arm_flex[1], "m5_flex2": s.arm_flex[1],
-        "m1_flex1": s.thumb_flex[0], "m1_flex2": s.thumb_flex[1], "m1_flex3": s.thumb_flex[2],
-    }  # fmt: skip
-    for name, closed in values.items():
-        k = SPEC.index(name)
-        q[k] = q[k] + closure * (closed - q[k])
-    for d in ("m2", "m3", "m4", "m5"):  # distal flexion follows the middle joint, as the retargeter couples
-        q[SPEC.index(f"{d}_flex3")] = 0.8 * q[SPEC.index(f"{d}_flex2")]
-    return q
+    """Handroid joint targets (27,) for ``closure`` in [0, 1] from the open to the closed hand
+    (:func:`envs.grasp_task.power_grasp` with the strategy's flexions)."""
+    return power_grasp(s.leg_flex, s.arm_flex, s.thumb_flex, closure)
 
 
 def hand_pose(s: GraspStrategy, progress: float) -> np.ndarray:

@@ -36,12 +36,12 @@ import mujoco
 import numpy as np
 
 from envs.arm_ik import ArmIK
+from envs.grasp_task import power_grasp
 from envs.handroid_body import TORSO
 from envs.long_horizon_scene import BOTTLE, BOTTLE_BODY, BOX, BOX_BODY
 from envs.long_horizon_task import body_pose
 from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
 from handroid_data.arm_spec import ARM_HOME
-from handroid_data.spec import SPEC
 from policies.long_horizon.program import PhaseContext, ProgramError
 
 MAX_JOINT_STEP = 0.04
@@ -146,24 +146,11 @@ class PickPlaceConfig:
 
 def power_grasp_pose(config: PickPlaceConfig, closure: float) -> np.ndarray:
     """Handroid joint targets (27, spec order; rad, m for the slides) from the open hand
-    (``closure`` 0) to the closed power grasp (1), as the grasp operator's ``closed_pose``: the
-    distal flexion follows the middle joint (x 0.8), as the retargeter couples them."""
+    (``closure`` 0) to the closed power grasp (1), as the grasp operator's
+    (:func:`envs.grasp_task.power_grasp` with this phase's flexions)."""
     if not 0.0 <= closure <= 1.0:
         raise ProgramError(f"closure: expected a number in [0, 1], got {closure!r}")
-    q = np.array(SPEC.default_pose("hand"))
-    closed = {
-        "m3_flex1": config.leg_flex[0], "m4_flex1": config.leg_flex[0],
-        "m3_flex2": config.leg_flex[1], "m4_flex2": config.leg_flex[1],
-        "m2_flex1": config.arm_flex[0], "m5_flex1": config.arm_flex[0],
-        "m2_flex2": config.arm_flex[1], "m5_flex2": config.arm_flex[1],
-        "m1_flex1": config.thumb_flex[0], "m1_flex2": config.thumb_flex[1], "m1_flex3": config.thumb_flex[2],
-    }  # fmt: skip
-    for name, value in closed.items():
-        k = SPEC.index(name)
-        q[k] += closure * (value - q[k])
-    for digit in ("m2", "m3", "m4", "m5"):
-        q[SPEC.index(f"{digit}_flex3")] = 0.8 * q[SPEC.index(f"{digit}_flex2")]
-    return q
+    return power_grasp(config.leg_flex, config.arm_flex, config.thumb_flex, closure)
 
 
 def rot_z(angle: float) -> np.ndarray:
