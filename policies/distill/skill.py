@@ -21,6 +21,7 @@ import importlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,13 @@ from handroid_data.spec import SPEC
 
 LEGACY_SKILL = "velocity"
 """The skill of a dataset or student folder that names none."""
+
+
+@cache
+def _by_role(embodiment: str) -> dict[str, int]:
+    """Spec index of each joint by its role in ``embodiment`` (read once: the student's input
+    looks its joints up every control period)."""
+    return {j.roles[embodiment]: SPEC.index(j.name) for j in SPEC.joints}
 
 
 @dataclass(frozen=True)
@@ -71,14 +79,13 @@ class Skill:
 
     def role_indices(self, roles: tuple[str, ...]) -> np.ndarray:
         """Spec indices of the joints with these ``roles`` (of :attr:`embodiment`), in order."""
-        by_role = {j.roles[self.embodiment]: SPEC.index(j.name) for j in SPEC.joints}
+        by_role = _by_role(self.embodiment)
         return np.array([by_role[r] for r in roles], dtype=int)
 
     def check_roles(self, roles: tuple[str, ...], where: str, error: type[Exception]) -> None:
         """Raise ``error`` naming ``where`` unless ``roles`` are distinct joint roles of
         :attr:`embodiment`."""
-        known = {j.roles[self.embodiment] for j in SPEC.joints}
-        unknown = [r for r in roles if r not in known]
+        unknown = [r for r in roles if r not in _by_role(self.embodiment)]
         if unknown or not roles or len(set(roles)) != len(roles):
             raise error(
                 f"{where}: expected distinct {self.embodiment} joint roles (e.g. "
