@@ -54,7 +54,8 @@ class Randomization:
 def randomize(robot: SimRobot, rng: np.random.Generator, r: Randomization) -> None:
     """Draw ``robot``'s physics from ``r`` as the batched env draws each episode's (floor
     friction, link masses, servo gains and torque limits, scaled from the scene's values); a
-    ``SimRobot`` has no action latency, and pushes are the caller's."""
+    ``SimRobot`` has no action latency, and pushes are the caller's. The robot's state (pose,
+    velocities, targets, time) is kept."""
     m = robot.model
     fields = scaled_physics(
         nominal_physics(load_model(robot.scene)),  # scaled from the scene's values, not the robot's
@@ -66,7 +67,13 @@ def randomize(robot: SimRobot, rng: np.random.Generator, r: Randomization) -> No
     )
     for name, value in fields.items():
         getattr(m, name)[:] = value[0]
+    # mj_setConst evaluates the model at qpos0 and leaves the data there: keep the robot's state
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, robot.data, state, spec)
     mujoco.mj_setConst(m, robot.data)
+    mujoco.mj_setState(m, robot.data, state, spec)
+    mujoco.mj_forward(m, robot.data)
 
 
 def latency_steps(latency: np.ndarray, timestep: float) -> np.ndarray:

@@ -170,3 +170,22 @@ def test_controller_observation_equals_the_envs(walk: ReferenceMotion) -> None:
         controller.observe(robot.step())
         env.step(torch.zeros(1, 9))
         np.testing.assert_array_equal(env.targets[0], targets)
+
+
+def test_randomizing_a_sim_robot_keeps_its_state() -> None:
+    """``mj_setConst`` leaves MuJoCo's data at ``qpos0``; drawing a SimRobot's physics must
+    not move the robot off the pose it was reset to (evaluations start from it)."""
+    from envs.randomization import Randomization, randomize
+
+    robot = SimRobot("humanoid")
+    robot.reset()
+    robot.command(robot.read_state().position)
+    robot.step()
+    before = robot.read_state()
+    qpos = robot.data.qpos.copy()
+    randomize(robot, np.random.default_rng(0), Randomization())
+    after = robot.read_state()
+    np.testing.assert_array_equal(robot.data.qpos, qpos)
+    np.testing.assert_array_equal(after.position, before.position)
+    np.testing.assert_array_equal(after.velocity, before.velocity)
+    assert after.time == before.time
