@@ -12,6 +12,7 @@ training's randomised physics and pushes, seeds ``SeedSequence([7919002, seed, c
 
 Each evaluation is :func:`policies.velocity.evaluate.evaluate_velocity` (its folder under
 ``benchmarks/results/velocity_grid/NAME/``). The summary, ``benchmarks/results/velocity_grid.json``
+(stem ``--summary``)
 and ``.png``, has per policy the goal figures, the grid's worst and mean errors and falls, and
 each policy's grid mean error relative to the first one (the teacher).
 
@@ -98,6 +99,7 @@ def main() -> None:
     parser.add_argument("--grid-seconds", type=float, default=12.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=RESULTS / "velocity_grid")
+    parser.add_argument("--summary", default="velocity_grid", help="summary file stem in benchmarks/results")
     args = parser.parse_args()
     torch.set_num_threads(1)
     summary: dict = {"seed": args.seed, "settings": {k: v for k, v in vars(args).items() if k != "out"}}
@@ -123,9 +125,9 @@ def main() -> None:
                 entry["grid_mean_velocity_error_m_s"] / first["grid_mean_velocity_error_m_s"]
             )
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "velocity_grid.json").write_text(json.dumps(summary, indent=1))
-    plot(summary, RESULTS / "velocity_grid.png")
-    print(f"wrote {RESULTS / 'velocity_grid.json'} and .png")
+    (RESULTS / f"{args.summary}.json").write_text(json.dumps(summary, indent=1))
+    plot(summary, RESULTS / f"{args.summary}.png")
+    print(f"wrote {RESULTS / args.summary}.json and .png")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ of the first phase)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from functools import partial
@@ -494,14 +495,23 @@ def test_velocity_command_walks_toward_the_waypoint_within_the_trained_ranges() 
     # 5 cm ahead: proportional, 2 /s x 0.05 m.
     np.testing.assert_allclose(velocity_command(np.zeros(2), 0.0, np.array([0.05, 0.0]), None, cfg),
                                [0.1, 0.0, 0.0], atol=1e-12)  # fmt: skip
-    # Straight to the left (+y while facing +x): sideways capped at 0.1 m/s, turning left at 0.5 rad/s.
+    # Straight to the left (+y while facing +x): 90 deg off, beyond turn_in_place (60 deg): turn
+    # left at 0.5 rad/s on the spot.
     np.testing.assert_allclose(velocity_command(np.zeros(2), 0.0, np.array([0.0, 0.5]), None, cfg),
-                               [0.0, 0.1, 0.5], atol=1e-12)  # fmt: skip
-    # Diagonal ahead-left: the direction is kept when the sideways bound binds (vy 0.1 -> vx 0.1).
+                               [0.0, 0.0, 0.5], atol=1e-12)  # fmt: skip
+    # Diagonal ahead-left, 45 deg off: the direction is kept when the sideways bound binds
+    # (vy 0.1 -> vx 0.1), the speed scaled by 1 - 45/60 while turning toward it.
     v = velocity_command(np.zeros(2), 0.0, np.array([0.3, 0.3]), None, cfg)
-    assert v[0] == pytest.approx(0.1) and v[1] == pytest.approx(0.1) and v[2] == pytest.approx(0.5)
-    # Behind: backward at most 0.1 m/s.
-    assert velocity_command(np.zeros(2), 0.0, np.array([-0.5, 0.0]), None, cfg)[0] == pytest.approx(-0.1)
+    assert v[0] == pytest.approx(0.025) and v[1] == pytest.approx(0.025) and v[2] == pytest.approx(0.5)
+    # 30 deg off to the right: half speed, turning right.
+    v = velocity_command(np.zeros(2), math.radians(30), np.array([0.5, 0.0]), None, cfg)
+    assert np.hypot(v[0], v[1]) == pytest.approx(0.1) and v[2] == pytest.approx(-0.5)
+    # Behind: turn on the spot, no backward walk while facing the direction of travel.
+    np.testing.assert_allclose(velocity_command(np.zeros(2), 0.0, np.array([-0.5, 0.0]), None, cfg)[:2],
+                               [0.0, 0.0], atol=1e-12)  # fmt: skip
+    # Backward at most 0.1 m/s: near the last waypoint, facing the final heading.
+    cfg_near = dataclasses.replace(cfg, face_radius=1.0)
+    assert velocity_command(np.zeros(2), 0.0, np.array([-0.5, 0.0]), 0.0, cfg_near)[0] == pytest.approx(-0.1)
     # At the last waypoint: stop, turn to the final heading (0.2 rad off: 2 /s x 0.2), then stop
     # turning once within 8 deg.
     np.testing.assert_allclose(velocity_command(np.zeros(2), 0.0, np.array([0.01, 0.0]), 0.2, cfg),
@@ -548,21 +558,23 @@ def test_push_command_walks_into_the_box_along_the_goal_line_and_stops_at_the_go
     assert not push_command(behind, math.pi, goal + np.array([0.03, 0.0]), goal, walk, push).any()
 
 
-def test_navigate_hands_the_walker_on_and_the_humanoid_walks_toward_the_first_waypoint(tmp_path) -> None:
-    """A short navigate (3 s) after the detach: the shipped velocity policy takes over, walks
-    toward the route's first waypoint without falling, and is still balancing the robot when
-    the phase times out; the route is in the recording's events."""
-    from policies.long_horizon.walking import navigation_route
+def test_navigate_hands_the_walker_on_and_the_humanoid_backs_off_the_dock_first(tmp_path) -> None:
+    """A short navigate (5 s) after the detach: the shipped velocity policy takes over, walks
+    back ``back_off`` from the dock (away from the obstacle it faces) without falling, then
+    starts the route, which begins level with where it backed off to; the route is in the
+    recording's events and the robot is still balancing when the phase times out."""
+    from policies.long_horizon.walking import WalkConfig
 
-    phases = long_horizon_phases(ProgramConfig(timeouts={**ProgramConfig().timeouts, "navigate": 3.0}))[:2]
+    phases = long_horizon_phases(ProgramConfig(timeouts={**ProgramConfig().timeouts, "navigate": 5.0}))[:2]
     sim, result, reader = _record(tmp_path, phases, seed=5)
-    start = result.phases[0]
-    assert start.success and result.failed_phase == "navigate"
-    assert result.reason.startswith("phase navigate timed out after 3 s: ")
-    route, _ = navigation_route(sim.layout)
-    torso = _torso(sim)
-    before = np.linalg.norm(np.array(DOCK_TORSO_POS[:2]) - route[0])
-    assert np.linalg.norm(torso[:2] - route[0]) < before - 0.08  # walked at least 8 cm closer
-    assert fallen(sim) is None and torso[2] > 0.19
+    assert result.phases[0].success and result.failed_phase == "navigate"
+    assert result.reason.startswith("phase navigate timed out after 5 s: ")
     walk = next(e for e in reader.events() if e.get("action") == "walk")
-    assert walk["phase"] == "navigate" and np.allclose(walk["route"], np.round(route, 4))
+    assert walk["phase"] == "navigate"
+    route = np.array(walk["route"])
+    backed_to = DOCK_TORSO_POS[1] - WalkConfig().back_off  # the dock faces +y
+    assert abs(route[0][1] - backed_to) < 0.035  # level with the torso after backing off (3 cm arrival)
+    assert route[0][0] > sim.layout.obstacle_xy[0] + 0.071 + 0.1  # beyond the obstacle's far side
+    torso = _torso(sim)
+    assert torso[1] < DOCK_TORSO_POS[1] - 0.05
+    assert fallen(sim) is None and torso[2] > 0.19

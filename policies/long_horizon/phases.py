@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from envs.handroid_body import TORSO
 from envs.long_horizon_scene import BOX_BODY, BOX_GOAL_XY, LongHorizonLayout
 from envs.long_horizon_sim import LongHorizonSim
 from envs.long_horizon_task import (
@@ -45,7 +46,14 @@ from policies.long_horizon.docking import RETREAT_OFFSET, DockConfig, offset_fla
 from policies.long_horizon.pick_place import PickPlaceConfig, run_pick_place
 from policies.long_horizon.program import TASK_TEXT, Phase, PhaseContext, ProgramError, RunResult, run_program
 from policies.long_horizon.start_states import nominal_start
-from policies.long_horizon.walking import PushConfig, WalkConfig, navigation_route, push_box, walk_route
+from policies.long_horizon.walking import (
+    PushConfig,
+    WalkConfig,
+    back_off,
+    navigation_route,
+    push_box,
+    walk_route,
+)
 
 PHASE_NAMES: tuple[str, ...] = ("switch_detach", "navigate", "push", "dock", "pick_place")
 
@@ -132,11 +140,14 @@ def run_switch_detach(ctx: PhaseContext, config: SwitchDetachConfig) -> None:
 
 
 def run_navigate(ctx: PhaseContext, config: WalkConfig) -> None:
-    """Phase 2's action: the velocity policy takes over the standing humanoid and walks the
-    route of :func:`~policies.long_horizon.walking.navigation_route` (from the box where it
-    stands now) to the push start, arriving facing the goal."""
+    """Phase 2's action: the velocity policy takes over the standing humanoid, backs off from
+    the dock (:func:`~policies.long_horizon.walking.back_off`) and walks the route of
+    :func:`~policies.long_horizon.walking.navigation_route` (from where the robot and the box
+    stand now) to the push start, arriving facing the goal."""
+    back_off(ctx, config)
     box, _ = body_pose(ctx.sim, BOX_BODY)
-    route, final_heading = navigation_route(ctx.sim.layout, box[:2])
+    torso, _ = body_pose(ctx.sim, TORSO)
+    route, final_heading = navigation_route(ctx.sim.layout, box[:2], torso[:2])
     ctx.event(
         "task",
         text="walk round the obstacle to the push start",

@@ -4,12 +4,14 @@ The humanoid walks under :class:`policies.velocity.policy.VelocityController`; t
 chooses its command (vx, vy m/s in the heading frame, yaw rate rad/s) every control period from
 where the torso is (world frame = arm base, z up) and where it should go:
 
-* :func:`navigation_route`: waypoints (m, world xy) from the layout: past the obstacle on its
-  far side (+x), then beside the box, level with the push start (so the box is never crossed),
-  then the push start itself, reached facing the goal (:func:`envs.long_horizon_task.push_start`);
+* :func:`navigation_route`: waypoints (m, world xy) from the layout: level with the start to
+  beyond the obstacle's far side (+x), past the obstacle there, then beside the box, level with
+  the push start (so the box is never crossed), then the push start itself, reached facing the
+  goal (:func:`envs.long_horizon_task.push_start`);
 * :func:`velocity_command`: a proportional walk toward the current waypoint turned into the
   heading frame, capped to the commands the policy was trained on, and a yaw rate that turns
   the robot toward its direction of travel (or, near the last waypoint, the final heading);
+  the walk slows with the heading error and stops beyond ``turn_in_place`` (turn first);
 * :func:`push_command`: walking slowly into the box along the line from the goal through the
   box's centre (re-drawn every period from where the box is), facing the goal, so a box that
   turns or drifts sideways is pushed back onto the line.
@@ -28,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from envs.handroid_body import TORSO
-from envs.long_horizon_scene import BOX, BOX_BODY, BOX_GOAL_XY, OBSTACLE, LongHorizonLayout
+from envs.long_horizon_scene import BOX, BOX_BODY, BOX_GOAL_XY, DOCK_TORSO_POS, OBSTACLE, LongHorizonLayout
 from envs.long_horizon_task import body_pose, heading, push_start
 from policies.long_horizon.program import PhaseContext, ProgramError
 
@@ -56,6 +58,13 @@ class WalkConfig:
         face_radius: within this distance (m) of the last waypoint the robot turns to the
             final heading rather than toward its direction of travel.
         heading_tol: heading error (rad) at the last waypoint below which it stops turning.
+        back_off: how far (m) the robot walks backward from where it stands, keeping its
+            heading, before it turns toward the route (the dock faces the obstacle: a robot that
+            turns on the spot there sweeps its arms into it).
+        turn_in_place: heading error (rad) to the direction of travel at and beyond which the
+            robot turns on the spot; below it the walking speed falls linearly with the error
+            (a robot that walks on while turning drifts along its old heading, into what lies
+            ahead of it).
     """
 
     policy: Path = SHIPPED_VELOCITY_POLICY
@@ -69,13 +78,17 @@ class WalkConfig:
     arrive_radius: float = 0.03
     face_radius: float = 0.2
     heading_tol: float = math.radians(8.0)
+    turn_in_place: float = math.radians(60.0)
+    back_off: float = 0.08
 
     def __post_init__(self) -> None:
         positive = ("speed", "gain", "vy", "yaw_rate", "yaw_gain")
-        for name in (*positive, "pass_radius", "arrive_radius", "face_radius"):
+        for name in (*positive, "pass_radius", "arrive_radius", "face_radius", "turn_in_place"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ProgramError(f"WalkConfig: {name}: expected a positive number, got {value!r}")
+        if not (math.isfinite(self.back_off) and self.back_off >= 0):
+            raise ProgramError(f"WalkConfig: back_off: expected a distance >= 0 m, got {self.back_off!r}")
         if not self.vx[0] < 0 < self.vx[1]:
             raise ProgramError(f"WalkConfig: vx: expected (backward < 0 < forward) m/s, got {self.vx!r}")
 
@@ -85,12 +98,17 @@ def wrap_angle(angle: float) -> float:
     return float((angle + math.pi) % (2.0 * math.pi) - math.pi)
 
 
-def navigation_route(layout: LongHorizonLayout, box_xy: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+def navigation_route(
+    layout: LongHorizonLayout, box_xy: np.ndarray | None = None, start_xy: np.ndarray | None = None
+) -> tuple[np.ndarray, float]:
     """The waypoints (K, 2) m, world, from the dock to the push start, and the final heading (rad).
 
-    Past the obstacle 0.14 m beyond its far (+x) corner radius, then beside the push start,
+    Level with the start (along +x, clear of the obstacle's near face) to 0.14 m beyond the
+    obstacle's far (+x) corner radius, then past the obstacle there, then beside the push start,
     the box's corner radius plus 9 cm off the push line toward the dock's side (-y for the
-    layouts' ranges), then the push start. ``box_xy``: where the box is now (default: the layout's).
+    layouts' ranges), then the push start. ``box_xy``: where the box is now (default: the
+    layout's); ``start_xy``: where the robot starts (default: the dock,
+    :data:`~envs.long_horizon_scene.DOCK_TORSO_POS`).
     """
     ox, oy = layout.obstacle_xy
     obstacle_radius = math.hypot(OBSTACLE.half[0], OBSTACLE.half[1])
@@ -100,7 +118,9 @@ def navigation_route(layout: LongHorizonLayout, box_xy: np.ndarray | None = None
     side = np.array([behind[1], -behind[0]])  # behind turned -90 deg: -y when behind is +x
     beside = start + (math.hypot(BOX.half[0], BOX.half[1]) + 0.09) * side
     past_obstacle = np.array([ox + obstacle_radius + 0.14, oy])
-    return np.stack([past_obstacle, beside, start]), yaw
+    start_y = DOCK_TORSO_POS[1] if start_xy is None else float(start_xy[1])
+    level = np.array([past_obstacle[0], start_y])
+    return np.stack([level, past_obstacle, beside, start]), yaw
 
 
 def velocity_command(
@@ -109,6 +129,7 @@ def velocity_command(
     waypoint: np.ndarray,
     final_heading: float | None,
     cfg: WalkConfig,
+    turn_first: bool = True,
 ) -> np.ndarray:
     """The command (3,): vx, vy (m/s, heading frame), yaw rate (rad/s) toward ``waypoint``.
 
@@ -119,6 +140,9 @@ def velocity_command(
         final_heading: the heading (rad) to arrive with, for the last waypoint; ``None``: face
             the direction of travel.
         cfg: gains and bounds.
+        turn_first: slow the walk with the heading error to the direction of travel (and
+            turn on the spot beyond ``cfg.turn_in_place``); off where the caller sets the yaw
+            rate itself (:func:`push_command`).
     """
     error = np.asarray(waypoint, float) - np.asarray(position, float)[:2]
     distance = float(np.linalg.norm(error))
@@ -132,13 +156,16 @@ def velocity_command(
         cfg.vy / max(abs(v[1]), 1e-9),
     )
     v = v * scale
-    if final_heading is not None and distance < cfg.face_radius:
+    facing_travel = not (final_heading is not None and distance < cfg.face_radius)
+    if not facing_travel:
         target = final_heading
     elif distance > 1e-6:
         target = math.atan2(error[1], error[0])
     else:
         target = yaw
     turn = wrap_angle(target - yaw)
+    if facing_travel and turn_first:  # turn toward the direction of travel before walking on
+        v = v * max(0.0, 1.0 - abs(turn) / cfg.turn_in_place)
     if final_heading is not None and distance <= cfg.arrive_radius:
         v[:] = 0.0
         turn = 0.0 if abs(turn) < cfg.heading_tol else turn
@@ -184,7 +211,7 @@ def push_command(
         return np.zeros(3)
     start, facing = push_start(box_xy, tuple(goal_xy))
     aim = start + push.lookahead * np.array([math.cos(facing), math.sin(facing)])
-    command = velocity_command(position, yaw, aim, None, replace(walk, speed=push.speed))
+    command = velocity_command(position, yaw, aim, None, replace(walk, speed=push.speed), turn_first=False)
     command[2] = float(np.clip(walk.yaw_gain * wrap_angle(facing - yaw), -walk.yaw_rate, walk.yaw_rate))
     return command
 
@@ -225,6 +252,16 @@ def walk_route(ctx: PhaseContext, route: np.ndarray, final_heading: float, cfg: 
         if last and not command.any():
             return
         ctx.tick()
+
+
+def back_off(ctx: PhaseContext, cfg: WalkConfig) -> None:
+    """Walk ``cfg.back_off`` straight backward, keeping the heading (no-op for 0); returns
+    standing, the controller left in charge."""
+    if cfg.back_off <= 0.0:
+        return
+    position, yaw = torso_pose_2d(ctx)
+    behind = position - cfg.back_off * np.array([math.cos(yaw), math.sin(yaw)])
+    walk_route(ctx, behind[None], yaw, replace(cfg, face_radius=cfg.back_off + 1.0))
 
 
 def push_box(ctx: PhaseContext, walk: WalkConfig, push: PushConfig) -> None:
