@@ -545,7 +545,7 @@ def test_push_command_walks_into_the_box_along_the_goal_line_and_stops_at_the_go
     walk, push, goal = WalkConfig(), PushConfig(), np.array(BOX_GOAL_XY)
     box = goal + np.array([0.5, 0.0])
     behind = box + np.array([0.18, 0.0])  # the push start, facing the goal (-x)
-    # On the line, facing the goal: straight ahead at the push speed (the aim is 5 cm into the box).
+    # On the line, facing the goal: straight ahead at the push speed (the aim is 12 cm into the box).
     ahead = push_command(behind, math.pi, box, goal, walk, push)
     np.testing.assert_allclose(ahead, [0.1, 0.0, 0.0], atol=1e-9)
     # Facing 0.1 rad off: turned back toward the goal at the yaw gain (2 /s).
@@ -561,8 +561,9 @@ def test_push_command_walks_into_the_box_along_the_goal_line_and_stops_at_the_go
 def test_navigate_hands_the_walker_on_and_the_humanoid_backs_off_the_dock_first(tmp_path) -> None:
     """A short navigate (5 s) after the detach: the shipped velocity policy takes over, walks
     back ``back_off`` from the dock (away from the obstacle it faces) without falling, then
-    starts the route, which begins level with where it backed off to; the route is in the
-    recording's events and the robot is still balancing when the phase times out."""
+    starts the route, which begins level with where it backed off to, and walks toward it; the
+    route is in the recording's events and the robot is still balancing when the phase times
+    out."""
     from policies.long_horizon.walking import WalkConfig
 
     phases = long_horizon_phases(ProgramConfig(timeouts={**ProgramConfig().timeouts, "navigate": 5.0}))[:2]
@@ -576,5 +577,6 @@ def test_navigate_hands_the_walker_on_and_the_humanoid_backs_off_the_dock_first(
     assert abs(route[0][1] - backed_to) < 0.035  # level with the torso after backing off (3 cm arrival)
     assert route[0][0] > sim.layout.obstacle_xy[0] + 0.071 + 0.1  # beyond the obstacle's far side
     torso = _torso(sim)
-    assert torso[1] < DOCK_TORSO_POS[1] - 0.05
+    before = np.linalg.norm(np.array(DOCK_TORSO_POS[:2]) - route[0])
+    assert np.linalg.norm(torso[:2] - route[0]) < before - 0.05  # then walked toward the route
     assert fallen(sim) is None and torso[2] > 0.19
