@@ -179,14 +179,17 @@ class PushConfig:
 
     Args:
         speed: walking speed while pushing.
-        lookahead: how far past the push start (into the box) the walk is aimed: the robot
-            keeps walking while it holds the box at the push-start distance.
+        lookahead: how far past the push start (0.18 m behind the box's centre) the walk is
+            aimed: 0.12 m puts the aim 6 cm behind the centre, inside the box (its near face
+            0.09 m, the torso's front 2 cm ahead of the torso's centre), so the robot still walks
+            at the push speed when its body meets the box and keeps walking while it holds it
+            (aimed short of the face, a robot that tracks its command stops before touching).
         done_radius: box centre to the goal's centre at which the robot stops pushing (inside
             the goal region's 0.10 m, so the box may drift a little after the stop).
     """
 
     speed: float = 0.1
-    lookahead: float = 0.05
+    lookahead: float = 0.12
     done_radius: float = 0.04
 
     def __post_init__(self) -> None:
