@@ -558,6 +558,25 @@ def test_push_command_walks_into_the_box_along_the_goal_line_and_stops_at_the_go
     assert not push_command(behind, math.pi, goal + np.array([0.03, 0.0]), goal, walk, push).any()
 
 
+def test_push_step_stops_inside_the_goal_or_when_passing_it_and_realigns_off_the_line() -> None:
+    from policies.long_horizon.walking import PushConfig, push_step
+
+    push, goal = PushConfig(), np.array(BOX_GOAL_XY)
+    box = goal + np.array([0.5, 0.0])
+    behind = box + np.array([0.18, 0.0])  # on the line from the goal through the box
+    assert push_step(behind, box, goal, math.inf, push) == "push"
+    # 5 cm to the side of that line (more than realign = 4 cm): walk back onto it first.
+    assert push_step(behind + np.array([0.0, 0.05]), box, goal, math.inf, push) == "realign"
+    assert push_step(behind + np.array([0.0, 0.03]), box, goal, math.inf, push) == "push"
+    # Within done_radius (8 cm) of the goal: stop.
+    near = goal + np.array([0.07, 0.0])
+    assert push_step(near + np.array([0.18, 0.0]), near, goal, math.inf, push) == "stop"
+    # Within stop_inside (9 cm), 6 mm past its closest approach (8.0 cm; overshoot 5 mm): passing it.
+    passing = goal + np.array([0.0, 0.086])
+    assert push_step(passing + np.array([0.0, 0.18]), passing, goal, 0.080, push) == "stop"
+    assert push_step(passing + np.array([0.0, 0.18]), passing, goal, 0.084, push) == "push"
+
+
 def test_navigate_hands_the_walker_on_and_the_humanoid_backs_off_the_dock_first(tmp_path) -> None:
     """A short navigate (5 s) after the detach: the shipped velocity policy takes over, walks
     back ``back_off`` from the dock (away from the obstacle it faces) without falling, then

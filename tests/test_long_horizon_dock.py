@@ -86,3 +86,37 @@ def test_dock_settings_and_start_options_are_checked(tmp_path) -> None:
         run_episode(0, start_at="dock", until="push")
     with pytest.raises(ProgramError, match=r"start_at: expected one of .* got 'fly'"):
         run_episode(0, start_at="fly")
+
+
+@pytest.mark.slow
+def test_after_a_walk_the_dock_walks_to_its_spot_and_stands_before_the_crouch() -> None:
+    """A humanoid under the walker (as a real push leaves it), 6 cm off the docking spot and
+    turned 15 deg: the dock phase walks it onto the spot, stands it at the default pose and
+    docks (the crouch straight from the walker's targets fell onto the robot's back)."""
+    import math
+
+    from envs.long_horizon_scene import yaw_quat
+    from policies.long_horizon.program import Phase
+    from policies.long_horizon.start_states import (
+        ROOT_JOINT,
+        dock_standing_pose,
+        set_free_pose,
+        standing_height,
+    )
+    from policies.long_horizon.walking import WalkConfig, walker_for
+
+    sim = LongHorizonSim(LongHorizonLayout.from_seed(4))
+    nominal_start(sim, "dock")
+    spot, heading = dock_standing_pose(sim.layout.box_xy)
+    back = -np.array([math.cos(heading), math.sin(heading)])
+    set_free_pose(sim, ROOT_JOINT, np.array([*(spot + 0.06 * back), standing_height()]),
+                  yaw_quat(heading + math.radians(15)))  # fmt: skip
+
+    def take_over(ctx) -> None:
+        walker_for(ctx, WalkConfig())  # the velocity policy in charge, as after the push
+        ctx.hold(0.5)
+
+    take = Phase("take_over", "the walker takes over", check_push, 5.0, run=take_over)
+    result = run_program(sim, (take, long_horizon_phases()[3]))
+    assert result.success, result.reason
+    assert sim.magnet.attached

@@ -23,7 +23,7 @@ phase's nominal start state (:mod:`policies.long_horizon.start_states`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
 
@@ -41,11 +41,12 @@ from envs.long_horizon_task import (
     check_switch_detach,
     fallen,
 )
+from envs.velocity_task import DEFAULT_POSE
 from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
 from policies.long_horizon.docking import RETREAT_OFFSET, DockConfig, offset_flange_target, run_dock
 from policies.long_horizon.pick_place import PickPlaceConfig, run_pick_place
 from policies.long_horizon.program import TASK_TEXT, Phase, PhaseContext, ProgramError, RunResult, run_program
-from policies.long_horizon.start_states import nominal_start
+from policies.long_horizon.start_states import dock_standing_pose, nominal_start
 from policies.long_horizon.walking import (
     PushConfig,
     WalkConfig,
@@ -97,7 +98,8 @@ class ProgramConfig:
         timeouts: phase name -> timeout (s); every name of :data:`PHASE_NAMES`.
         settle_s: how long (s) each phase's check must hold.
         switch_detach: the first phase's timing.
-        walk: how the velocity policy is commanded (``navigate``, ``push``).
+        walk: how the velocity policy is commanded (``navigate``, ``push``, the walk to the
+            docking spot).
         push: how the box is pushed.
         dock: the docking posture and the arm's approach.
         pick_place: the scripted grasp and placing of the bottle.
@@ -108,7 +110,7 @@ class ProgramConfig:
             "switch_detach": 8.0,
             "navigate": 60.0,
             "push": 60.0,
-            "dock": 30.0,
+            "dock": 45.0,
             "pick_place": 30.0,
         }
     )
@@ -166,6 +168,32 @@ def run_push(ctx: PhaseContext, walk: WalkConfig, push: PushConfig) -> None:
     push_box(ctx, walk, push)
 
 
+STAND_S = 0.5
+"""Seconds of each step between the walk to the docking spot and the crouch."""
+
+
+def run_walk_and_dock(ctx: PhaseContext, walk: WalkConfig, dock: DockConfig) -> None:
+    """Phase 4's action: a humanoid still under the walker (after a real push) first walks to
+    the docking spot (:func:`~policies.long_horizon.start_states.dock_standing_pose`, where the
+    arm reaches its back plate; a push leaves it wherever the box stopped), facing the way it
+    walks until close and then turning on the spot (it barely steps sideways), stands for
+    ``STAND_S``, blends its joint targets to the default pose over ``STAND_S`` and holds them as
+    long (the pose the crouch starts from at the nominal start); then
+    :func:`~policies.long_horizon.docking.run_dock`."""
+    if ctx.walker is not None:
+        spot, heading = dock_standing_pose(ctx.sim.layout.box_xy)
+        ctx.event("task", text="walk to the docking spot", action="walk", route=np.round(spot, 4).tolist())
+        walk_route(ctx, spot[None], heading, replace(walk, face_radius=0.08, arrive_radius=0.05))
+        ctx.hold(STAND_S)  # the walker stands (command zero) ...
+        ctx.walker = None  # ... then the default pose, where the crouch's keyframes begin
+        start = ctx.sim.joint_targets
+        steps = int(round(STAND_S / ctx.sim.control_dt))
+        for k in range(1, steps + 1):
+            ctx.tick(joint_targets=start + (k / steps) * (DEFAULT_POSE - start))
+        ctx.hold(STAND_S)
+    run_dock(ctx, dock)
+
+
 def _fallen_once_free(sim: LongHorizonSim) -> str | None:
     """A fall counts only once the magnet has let go."""
     return None if sim.magnet.attached else fallen(sim)
@@ -215,7 +243,7 @@ def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...
             "re-dock on the flange and switch back to the hand",
             check_dock,
             t["dock"],
-            run=partial(run_dock, config=config.dock),
+            run=partial(run_walk_and_dock, walk=config.walk, dock=config.dock),
             settle_s=s,
         ),
         Phase(

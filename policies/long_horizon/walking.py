@@ -186,14 +186,20 @@ class PushConfig:
             (aimed short of the face, a robot that tracks its command stops before touching).
         done_radius: box centre to the goal's centre at which the robot stops pushing (inside
             the goal region's 0.10 m, so the box may drift a little after the stop).
+        stop_inside, overshoot: the robot also stops once the box, within ``stop_inside`` of
+            the goal's centre, has moved ``overshoot`` farther from it than its closest so far
+            (it is passing the goal beside its centre: pushing on takes it out again).
     """
 
     speed: float = 0.1
     lookahead: float = 0.12
-    done_radius: float = 0.04
+    done_radius: float = 0.08
+    stop_inside: float = 0.09
+    overshoot: float = 0.005
+    realign: float = 0.04
 
     def __post_init__(self) -> None:
-        for name in ("speed", "lookahead", "done_radius"):
+        for name in ("speed", "lookahead", "done_radius", "stop_inside", "overshoot", "realign"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ProgramError(f"PushConfig: {name}: expected a positive number, got {value!r}")
@@ -267,15 +273,44 @@ def back_off(ctx: PhaseContext, cfg: WalkConfig) -> None:
     walk_route(ctx, behind[None], yaw, replace(cfg, face_radius=cfg.back_off + 1.0))
 
 
+def push_step(
+    position: np.ndarray, box_xy: np.ndarray, goal_xy: np.ndarray, closest: float, push: PushConfig
+) -> str:
+    """What :func:`push_box` does next, with the torso at ``position`` and the box's centre at
+    ``box_xy`` (m, world), ``closest`` the box's least distance to ``goal_xy`` so far (m):
+    ``"stop"`` (within ``done_radius``, or within ``stop_inside`` and ``overshoot`` past its
+    closest: passing the goal), ``"realign"`` (more than ``realign`` off the line from the goal
+    through the box) or ``"push"``."""
+    distance = float(np.linalg.norm(np.asarray(box_xy, float)[:2] - goal_xy))
+    if distance <= push.done_radius or (distance < push.stop_inside and distance > closest + push.overshoot):
+        return "stop"
+    start, facing = push_start(np.asarray(box_xy, float)[:2], tuple(goal_xy))
+    left = np.array([-math.sin(facing), math.cos(facing)])
+    if abs(float(np.dot(np.asarray(position, float)[:2] - start, left))) > push.realign:
+        return "realign"
+    return "push"
+
+
 def push_box(ctx: PhaseContext, walk: WalkConfig, push: PushConfig) -> None:
-    """Push the box toward its goal (:func:`push_command` every period) until it is within
-    ``push.done_radius``; returns standing (command zero), the controller left in charge."""
+    """Push the box toward its goal (:func:`push_command` every period) until
+    :func:`push_step` says stop; off the push line, walk back onto it behind the box first (the
+    walker cannot step sideways to correct it). Returns standing (command zero), the controller
+    left in charge."""
     walker = walker_for(ctx, walk)
     goal = np.asarray(BOX_GOAL_XY, float)
+    closest = math.inf
     while True:
         box, _ = body_pose(ctx.sim, BOX_BODY)
         position, yaw = torso_pose_2d(ctx)
-        walker.command = push_command(position, yaw, box[:2], goal, walk, push)
-        if not walker.command.any():
+        step = push_step(position, box[:2], goal, closest, push)
+        closest = min(closest, float(np.linalg.norm(box[:2] - goal)))
+        if step == "stop":
+            walker.command = np.zeros(3)
             return
+        if step == "realign":
+            start, facing = push_start(box[:2], tuple(goal))
+            ctx.event("task", text="off the push line: walk behind the box again", action="realign")
+            walk_route(ctx, start[None], facing, replace(walk, face_radius=0.06))
+            continue
+        walker.command = push_command(position, yaw, box[:2], goal, walk, push)
         ctx.tick()
