@@ -13,8 +13,9 @@ where the torso is (world frame = arm base, z up) and where it should go:
   the robot toward its direction of travel (or, near the last waypoint, the final heading);
   the walk slows with the heading error and stops beyond ``turn_in_place`` (turn first);
 * :func:`push_command`: walking slowly into the box along the line from the goal through the
-  box's centre (re-drawn every period from where the box is), facing the goal, so a box that
-  turns or drifts sideways is pushed back onto the line.
+  box's centre (re-drawn every period from where the box is), facing the goal;
+  :func:`push_box` walks the robot back onto that line behind the box once it is
+  ``realign`` off it (the walker barely steps sideways) and stops inside the goal.
 
 The policy is trained on the humanoid scene's floor; here it walks the long-horizon scene's
 (the same floor friction; elliptic cones, which the manipulation props need).
@@ -189,6 +190,8 @@ class PushConfig:
         stop_inside, overshoot: the robot also stops once the box, within ``stop_inside`` of
             the goal's centre, has moved ``overshoot`` farther from it than its closest so far
             (it is passing the goal beside its centre: pushing on takes it out again).
+        realign: distance (m) off the line from the goal through the box beyond which the
+            robot stops pushing and walks back onto it behind the box (:func:`push_box`).
     """
 
     speed: float = 0.1
