@@ -43,7 +43,7 @@ from envs.long_horizon_sim import LongHorizonSim
 from envs.long_horizon_task import body_pose
 from envs.scenes import MOUNT_MAT, MOUNT_POS
 from handroid_data.spec import SPEC
-from policies.long_horizon.program import PhaseContext, ProgramError
+from policies.long_horizon.program import PhaseContext, ProgramError, require_positive
 
 RETREAT_OFFSET: tuple[float, float, float] = (0.0, -0.08, 0.05)
 """Where ``switch_detach`` draws the flange (m, world) from the dock: 8 cm back from the robot's
@@ -86,10 +86,7 @@ class DockConfig:
 
     def __post_init__(self) -> None:
         names = ("keyframe_s", "posture_hold_s", "pre_dock_s", "pre_dock_offset", "approach_s")
-        for name in (*names, "approach_gap", "catch_wait_s", "lift", "lift_s", "switch_s"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ProgramError(f"DockConfig: {name}: expected a positive number, got {value!r}")
+        require_positive(self, (*names, "approach_gap", "catch_wait_s", "lift", "lift_s", "switch_s"))
         if not self.posture:
             raise ProgramError("DockConfig: posture: expected at least one keyframe name, got none")
 

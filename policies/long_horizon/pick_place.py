@@ -42,7 +42,7 @@ from envs.long_horizon_scene import BOTTLE, BOTTLE_BODY, BOX, BOX_BODY
 from envs.long_horizon_task import body_pose
 from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
 from handroid_data.arm_spec import ARM_HOME
-from policies.long_horizon.program import PhaseContext, ProgramError
+from policies.long_horizon.program import PhaseContext, ProgramError, require_positive
 
 MAX_JOINT_STEP = 0.04
 """Largest change (rad) of an arm joint target in one 20 ms control period (2 rad/s) on a line."""
@@ -117,10 +117,7 @@ class PickPlaceConfig:
             "rise",
         )
         durations = tuple(n for n in self.__dataclass_fields__ if n.endswith("_s"))
-        for name in (*positive, *durations):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ProgramError(f"PickPlaceConfig: {name}: expected a positive number, got {value!r}")
+        require_positive(self, (*positive, *durations))
         for name in ("clearance", "release_height"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):

@@ -51,6 +51,15 @@ class ProgramError(HandroidError):
     """A bad phase or program parameter."""
 
 
+def require_positive(config: object, names: Sequence[str]) -> None:
+    """Raise a :class:`ProgramError` naming the first of ``config``'s fields ``names`` that is
+    not a finite number > 0 (``"DockConfig: lift: expected a positive number, got 0"``)."""
+    for name in names:
+        value = getattr(config, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ProgramError(f"{type(config).__name__}: {name}: expected a positive number, got {value!r}")
+
+
 Check = Callable[[LongHorizonSim], CheckOutcome]
 Abort = Callable[[LongHorizonSim], str | None]
 

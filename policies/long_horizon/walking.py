@@ -33,7 +33,7 @@ import numpy as np
 from envs.handroid_body import TORSO
 from envs.long_horizon_scene import BOX, BOX_BODY, BOX_GOAL_XY, DOCK_TORSO_POS, OBSTACLE, LongHorizonLayout
 from envs.long_horizon_task import body_pose, heading, push_start
-from policies.long_horizon.program import PhaseContext, ProgramError
+from policies.long_horizon.program import PhaseContext, ProgramError, require_positive
 
 if TYPE_CHECKING:
     from policies.velocity.evaluate import Controller
@@ -84,10 +84,7 @@ class WalkConfig:
 
     def __post_init__(self) -> None:
         positive = ("speed", "gain", "vy", "yaw_rate", "yaw_gain")
-        for name in (*positive, "pass_radius", "arrive_radius", "face_radius", "turn_in_place"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ProgramError(f"WalkConfig: {name}: expected a positive number, got {value!r}")
+        require_positive(self, (*positive, "pass_radius", "arrive_radius", "face_radius", "turn_in_place"))
         if not (math.isfinite(self.back_off) and self.back_off >= 0):
             raise ProgramError(f"WalkConfig: back_off: expected a distance >= 0 m, got {self.back_off!r}")
         if not self.vx[0] < 0 < self.vx[1]:
@@ -202,10 +199,7 @@ class PushConfig:
     realign: float = 0.04
 
     def __post_init__(self) -> None:
-        for name in ("speed", "lookahead", "done_radius", "stop_inside", "overshoot", "realign"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ProgramError(f"PushConfig: {name}: expected a positive number, got {value!r}")
+        require_positive(self, ("speed", "lookahead", "done_radius", "stop_inside", "overshoot", "realign"))
 
 
 def push_command(
