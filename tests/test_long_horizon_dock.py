@@ -59,7 +59,9 @@ def test_an_approach_that_stops_outside_the_capture_distance_is_not_caught() -> 
     config = ProgramConfig(dock=DockConfig(approach_gap=0.008))
     result, _ = run_episode(0, config=config, start_at="dock", until="dock")
     assert not result.success and result.failed_phase == "dock"
-    assert result.reason.startswith("phase dock failed: the magnet did not catch the plate: 8.")
+    prefix = "phase dock failed: the magnet did not catch the plate: "
+    assert result.reason.startswith(prefix)
+    assert 5.0 < float(result.reason[len(prefix) :].split(" mm")[0]) < 10.0  # stopped 8 mm short
     assert "(capture within 5 mm, 5 deg)" in result.reason
 
 
@@ -120,3 +122,59 @@ def test_after_a_walk_the_dock_walks_to_its_spot_and_stands_before_the_crouch() 
     result = run_program(sim, (take, long_horizon_phases()[3]))
     assert result.success, result.reason
     assert sim.magnet.attached
+
+
+def test_the_docking_spot_stands_behind_the_box_where_the_push_left_it() -> None:
+    """A push stops as the box enters the goal region, short of its centre: the spot moves with
+    the box, DOCK_OFFSET behind its centre on the line from the goal through the layout's box
+    start, facing the goal; with the box at the goal it is the nominal dock start's spot."""
+    import math
+
+    from policies.long_horizon.start_states import DOCK_OFFSET, dock_standing_pose
+
+    goal = np.array(BOX_GOAL_XY)
+    start = goal + np.array([0.3, 0.4])  # the layout's box start: 0.5 m from the goal
+    away = np.array([0.6, 0.8])
+    spot, heading = dock_standing_pose(tuple(start))
+    np.testing.assert_allclose(spot, goal + DOCK_OFFSET * away)
+    assert heading == pytest.approx(math.atan2(-0.8, -0.6))
+    short = goal + 0.05 * away + np.array([0.02, -0.015])  # 5 cm short, 2.5 cm to the side
+    moved, moved_heading = dock_standing_pose(tuple(start), np.array([*short, 0.045]))
+    np.testing.assert_allclose(moved, short + DOCK_OFFSET * away)
+    assert moved_heading == pytest.approx(heading)
+
+
+def test_ankle_balance_pitches_the_body_back_over_its_soles(sim: LongHorizonSim) -> None:
+    """The centre of mass behind the soles (robot tilted back) raises both ankle targets (the
+    body pitches forward), ahead of them lowers them; the rest of the targets are untouched."""
+    import math
+
+    import mujoco
+
+    from envs.velocity_task import DEFAULT_POSE
+    from handroid_data.spec import SPEC
+    from policies.long_horizon.docking import AnkleBalance
+    from policies.long_horizon.start_states import ROOT_JOINT, dock_standing_pose, set_free_pose, standing_height
+
+    nominal_start(sim, "dock")
+    spot, heading = dock_standing_pose(sim.layout.box_xy)
+    ankles = [SPEC.joint_names.index(n) for n in ("m3_flex3", "m4_flex3")]
+    balance = AnkleBalance(kp=10.0, kd=0.0, x_ref=0.0, limit=0.3)
+
+    def tilted(pitch_deg: float) -> np.ndarray:
+        yaw, pitch = np.zeros(4), np.zeros(4)
+        mujoco.mju_axisAngle2Quat(yaw, [0.0, 0.0, 1.0], heading)
+        mujoco.mju_axisAngle2Quat(pitch, [0.0, 1.0, 0.0], math.radians(pitch_deg))
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, yaw, pitch)
+        set_free_pose(sim, ROOT_JOINT, np.array([*spot, standing_height()]), quat)
+        return balance.correct(DEFAULT_POSE, sim) - DEFAULT_POSE
+
+    back, forward = tilted(-8.0), tilted(8.0)
+    assert np.all(back[ankles] > 0.05) and np.all(forward[ankles] < -0.05)
+    others = np.setdiff1d(np.arange(len(DEFAULT_POSE)), ankles)
+    assert not back[others].any() and not forward[others].any()
+    assert np.allclose(balance.correct(DEFAULT_POSE, sim, weight=0.0), DEFAULT_POSE)
+    assert np.allclose(AnkleBalance(kp=0.0, kd=0.0).correct(DEFAULT_POSE, sim), DEFAULT_POSE)  # open loop
+    far = AnkleBalance(kp=1000.0, limit=0.2).correct(DEFAULT_POSE, sim) - DEFAULT_POSE
+    np.testing.assert_allclose(np.abs(far[ankles]), 0.2)

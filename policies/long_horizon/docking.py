@@ -40,7 +40,7 @@ import numpy as np
 from envs.arm_ik import ArmIK
 from envs.handroid_body import TORSO
 from envs.long_horizon_sim import LongHorizonSim
-from envs.long_horizon_task import body_pose
+from envs.long_horizon_task import FEET, body_pose
 from envs.scenes import MOUNT_MAT, MOUNT_POS
 from handroid_data.spec import SPEC
 from policies.long_horizon.program import PhaseContext, ProgramError, require_positive
@@ -53,6 +53,49 @@ PUSHUP_KEYFRAMES = Path(__file__).resolve().parents[2] / "assets" / "keyframes" 
 
 
 @dataclass(frozen=True)
+class AnkleBalance:
+    """Centre-of-mass feedback on the ankles while the humanoid moves through poses on its feet
+    (the ankle strategy; its soles are 4.8 cm long, so an open-loop pose change that leaves the
+    robot moving tips it over a heel): both ankle pitch targets get
+    ``kp (x_ref − x) − kd ω_y``, clipped to ``±limit``, where x is the whole robot's centre of
+    mass ahead of the soles' midpoint along the torso's heading (m; from the joint encoders and
+    the IMU on hardware, read from the simulation here), ω_y the torso IMU's pitch rate (rad/s,
+    + pitching forward) and ``x_ref`` the offset held. ``kp = kd = 0``: open loop.
+
+    Args:
+        kp: ankle target (rad) per m of centre-of-mass error (+ pitches the body forward).
+        kd: ankle target (rad) per rad/s of pitch rate.
+        x_ref: the centre of mass's offset ahead of the soles' midpoint to hold (m).
+        limit: largest correction (rad).
+    """
+
+    kp: float = 25.0
+    kd: float = 0.15
+    x_ref: float = 0.003
+    limit: float = 0.3
+
+    def correct(self, targets: np.ndarray, sim: LongHorizonSim, weight: float = 1.0) -> np.ndarray:
+        """``targets`` (27,) with the ankle correction for ``sim``'s state now, scaled by
+        ``weight`` in [0, 1]."""
+        if weight <= 0.0 or (self.kp == 0.0 and self.kd == 0.0):
+            return targets
+        m, d = sim.model, sim.data
+        _, rot = body_pose(sim, TORSO)
+        forward = rot[:2, 0] / max(float(np.linalg.norm(rot[:2, 0])), 1e-9)
+        soles = np.mean([d.geom_xpos[m.geom(name).id][:2] for name in FEET], axis=0)
+        x = float((d.subtree_com[m.body(TORSO).id][:2] - soles) @ forward)
+        pitch_rate = float((rot.T @ d.cvel[m.body(TORSO).id][:3])[1])
+        delta = weight * float(np.clip(self.kp * (self.x_ref - x) - self.kd * pitch_rate, -self.limit, self.limit))
+        out = targets.copy()
+        out[_ANKLES] += delta
+        return out
+
+
+_LEG_PITCH = [[SPEC.joint_names.index(f"{leg}_flex{k}") for k in (1, 2, 3)] for leg in ("m3", "m4")]
+_ANKLES = [chain[2] for chain in _LEG_PITCH]
+
+
+@dataclass(frozen=True)
 class DockConfig:
     """The docking motion's poses and timing.
 
@@ -60,6 +103,8 @@ class DockConfig:
         keyframes: the keyframe file (``handroid.keyframes/1``) the posture is taken from.
         posture: the keyframe names played in order (the last is the docking posture).
         keyframe_s: time (s) from one posture keyframe to the next.
+        balance: the ankle feedback while the posture is played (faded out over its last
+            keyframe, where the hands reach the floor).
         posture_hold_s: time (s) held in the docking posture before the arm moves.
         pre_dock_s: duration (s) of the arm's joint-space move to the pre-dock pose.
         pre_dock_offset: distance (m) of the pre-dock flange pose from the seat, along the plate normal.
@@ -74,6 +119,7 @@ class DockConfig:
     keyframes: Path = PUSHUP_KEYFRAMES
     posture: tuple[str, ...] = ("stand", "arms_forward", "crouch", "lean")
     keyframe_s: float = 1.0
+    balance: AnkleBalance = AnkleBalance()
     posture_hold_s: float = 0.5
     pre_dock_s: float = 3.0
     pre_dock_offset: float = 0.06
@@ -171,26 +217,41 @@ def move_flange_line(
     return error
 
 
-def _play_posture(ctx: PhaseContext, poses: np.ndarray, seconds: float) -> None:
-    """Move the joint targets through ``poses`` (K, 27), ``seconds`` s each, cosine profile."""
+def play_poses(
+    ctx: PhaseContext,
+    poses: np.ndarray,
+    seconds: float,
+    balance: AnkleBalance,
+    start: np.ndarray | None = None,
+    fade_last: bool = False,
+) -> np.ndarray:
+    """Move the joint targets from ``start`` (27,; ``None``: the targets in force) through
+    ``poses`` (K, 27), ``seconds`` s each, cosine profile, the ankles corrected by ``balance``
+    (its weight falling from 1 to 0 over the last pose with ``fade_last``: the hands reach the
+    floor there); returns the last nominal targets (without the correction)."""
     steps = max(1, int(round(seconds / ctx.sim.control_dt)))
-    for pose in poses:
-        start = ctx.sim.joint_targets
+    nominal = ctx.sim.joint_targets if start is None else np.asarray(start, float)
+    for i, pose in enumerate(poses):
+        start = nominal
         for k in range(1, steps + 1):
             s = 0.5 - 0.5 * math.cos(math.pi * k / steps)
-            ctx.tick(joint_targets=start + s * (pose - start))
+            nominal = start + s * (pose - start)
+            weight = 1.0 - k / steps if fade_last and i == len(poses) - 1 else 1.0
+            ctx.tick(joint_targets=balance.correct(nominal, ctx.sim, weight))
+    return nominal
 
 
-def run_dock(ctx: PhaseContext, config: DockConfig) -> None:
+def run_dock(ctx: PhaseContext, config: DockConfig, nominal: np.ndarray | None = None) -> None:
     """Phase 4's action (module docstring): posture, pre-dock, approach with the magnet on, lift,
-    switch to the hand. Fails the phase (``ctx.fail``) when the plate is out of the arm's reach
-    or the magnet does not catch it."""
+    switch to the hand. ``nominal``: the joint targets the posture starts from, without a balance
+    correction in force (``None``: the targets in force). Fails the phase (``ctx.fail``) when the
+    plate is out of the arm's reach or the magnet does not catch it."""
     sim = ctx.sim
     poses = posture_poses(config.keyframes, config.posture)
     ctx.walker = None  # the velocity policy lets go: the posture's targets drive the robot now
     text = "crouch onto the hands, back plate up"
     ctx.event("task", text=text, action="posture", keyframes=list(config.posture))
-    _play_posture(ctx, poses, config.keyframe_s)
+    play_poses(ctx, poses, config.keyframe_s, config.balance, start=nominal, fade_last=True)
     ctx.hold(config.posture_hold_s)
 
     ik = ArmIK()

@@ -43,7 +43,7 @@ from envs.long_horizon_task import (
 )
 from envs.velocity_task import DEFAULT_POSE
 from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
-from policies.long_horizon.docking import RETREAT_OFFSET, DockConfig, offset_flange_target, run_dock
+from policies.long_horizon.docking import RETREAT_OFFSET, DockConfig, offset_flange_target, play_poses, run_dock
 from policies.long_horizon.pick_place import PickPlaceConfig, run_pick_place
 from policies.long_horizon.program import TASK_TEXT, Phase, PhaseContext, ProgramError, RunResult, run_program
 from policies.long_horizon.start_states import dock_standing_pose, nominal_start
@@ -181,17 +181,15 @@ def run_walk_and_dock(ctx: PhaseContext, walk: WalkConfig, dock: DockConfig) -> 
     long (the pose the crouch starts from at the nominal start); then
     :func:`~policies.long_horizon.docking.run_dock`."""
     if ctx.walker is not None:
-        spot, heading = dock_standing_pose(ctx.sim.layout.box_xy)
+        spot, heading = dock_standing_pose(ctx.sim.layout.box_xy, body_pose(ctx.sim, BOX_BODY)[0])
         ctx.event("task", text="walk to the docking spot", action="walk", route=np.round(spot, 4).tolist())
         walk_route(ctx, spot[None], heading, replace(walk, face_radius=0.08, arrive_radius=0.05))
         ctx.hold(STAND_S)  # the walker stands (command zero) ...
         ctx.walker = None  # ... then the default pose, where the crouch's keyframes begin
-        start = ctx.sim.joint_targets
-        steps = int(round(STAND_S / ctx.sim.control_dt))
-        for k in range(1, steps + 1):
-            ctx.tick(joint_targets=start + (k / steps) * (DEFAULT_POSE - start))
-        ctx.hold(STAND_S)
-    run_dock(ctx, dock)
+        nominal = play_poses(ctx, np.stack([DEFAULT_POSE, DEFAULT_POSE]), STAND_S, dock.balance)
+        run_dock(ctx, dock, nominal)
+    else:
+        run_dock(ctx, dock)
 
 
 def _fallen_once_free(sim: LongHorizonSim) -> str | None:

@@ -14,9 +14,9 @@ navigate       humanoid default pose standing at the dock (``DOCK_TORSO_POS`` xy
 push           as ``navigate``, but standing at the push start behind the layout's box
                (:func:`envs.long_horizon_task.push_start`), facing the goal
 dock           the box at the goal centre ``BOX_GOAL_XY`` with the layout's yaw; the humanoid
-               standing ``PUSH_START_OFFSET`` (0.18 m) behind the goal centre on the line from the
-               goal through the layout's box start, facing the goal (where a push that ends
-               with the box at the goal leaves it); magnet off; arm at the retreat pose
+               standing on the docking spot (:func:`dock_standing_pose`, ``DOCK_OFFSET``
+               behind the goal centre on the line from the goal through the layout's box start),
+               facing the goal; magnet off; arm at the retreat pose
 pick_place     the reset's docked hand (``DOCK_ARM_Q``), the box at the goal with the layout's yaw
 =============  ===================================================================================
 
@@ -40,7 +40,7 @@ from envs.long_horizon_scene import (
     yaw_quat,
 )
 from envs.long_horizon_sim import LongHorizonSim
-from envs.long_horizon_task import PUSH_START_OFFSET, push_start
+from envs.long_horizon_task import push_start
 from envs.scenes import load_model
 from policies.long_horizon.docking import RETREAT_OFFSET, offset_flange_target
 from policies.long_horizon.program import ProgramError
@@ -50,6 +50,13 @@ SETTLE_S = 0.5
 ROOT_JOINT = "handroid_root"
 START_PHASES: tuple[str, ...] = ("switch_detach", "navigate", "push", "dock", "pick_place")
 """The phases a run can start at (every phase)."""
+
+DOCK_OFFSET = 0.15
+"""Distance (m) from the box's centre back to where the humanoid crouches for docking. The
+crouch's hands land ahead of the torso, short of the box's near face (0.09 m from its centre);
+the arm reaches the back plate only while the robot is close enough to it, and a push stops with
+the box a few centimetres short of the goal's centre, so farther back runs out of reach (of the
+29 development layouts' post-push states, 2 at 0.18 m and 11 at 0.24 m)."""
 
 _STAND_Z: float | None = None
 
@@ -90,13 +97,19 @@ def _stand(sim: LongHorizonSim, xy: np.ndarray, heading: float, box_at_goal: boo
         sim.step()
 
 
-def dock_standing_pose(layout_box_xy: tuple[float, float]) -> tuple[np.ndarray, float]:
-    """Where the ``dock`` phase's humanoid stands (xy, m) and its heading (rad): 0.18 m behind
-    the goal centre on the line from the goal through the layout's box start, facing the goal."""
+def dock_standing_pose(
+    layout_box_xy: tuple[float, float], box_xy: np.ndarray | None = None
+) -> tuple[np.ndarray, float]:
+    """Where the ``dock`` phase's humanoid stands (xy, m) and its heading (rad):
+    ``DOCK_OFFSET`` behind the box's centre ``box_xy`` (default: the goal centre), along the line
+    from the goal through the layout's box start, facing the goal. A push stops as the box
+    enters the goal region, a few centimetres short of its centre: standing behind the box
+    where it is keeps the crouching robot's hands clear of it."""
     goal = np.asarray(BOX_GOAL_XY, float)
     away = np.asarray(layout_box_xy, float) - goal
     away /= np.linalg.norm(away)
-    return goal + PUSH_START_OFFSET * away, float(math.atan2(-away[1], -away[0]))
+    centre = goal if box_xy is None else np.asarray(box_xy, float)[:2]
+    return centre + DOCK_OFFSET * away, float(math.atan2(-away[1], -away[0]))
 
 
 def nominal_start(sim: LongHorizonSim, phase: str) -> None:
