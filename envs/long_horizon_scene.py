@@ -130,6 +130,17 @@ class Bottle:
     mass: float = 0.10
     friction: float = 0.6
 
+    def sample_points(self, n: int = 512, seed: int = 0) -> np.ndarray:
+        """``n`` points (n, 3) float32 drawn uniformly on the surface (caps included), in the
+        bottle's body frame (origin at the centre of its base, z up): the grasp policy's cloud
+        (:class:`envs.grasp_task.ObjectCloud`)."""
+        import trimesh
+
+        mesh = trimesh.creation.cylinder(radius=self.radius, height=self.height, sections=48)
+        mesh.apply_translation([0.0, 0.0, self.height / 2])
+        points, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
+        return np.asarray(points, dtype=np.float32)
+
 
 OBSTACLE = Block()
 BOX = PushBox()

@@ -14,7 +14,9 @@ from collections.abc import Callable
 import numpy as np
 
 from envs.flange_magnet import ElectromagneticFlange, MagnetConfig
-from envs.long_horizon_scene import LongHorizonLayout, apply_layout
+from envs.grasp_env import GraspObservation
+from envs.grasp_task import ObjectCloud, flange_pose
+from envs.long_horizon_scene import BOTTLE, BOTTLE_BODY, LongHorizonLayout, apply_layout
 from envs.robot import RobotState
 from envs.sim_robot import SimRobot
 
@@ -30,6 +32,7 @@ class LongHorizonSim(SimRobot):
             :meth:`envs.long_horizon_scene.LongHorizonLayout.sample`.
         control_hz: control rate (Hz).
         magnet: the magnet's numbers (default :class:`MagnetConfig`).
+        cloud_seed: the seed of the bottle's 512 surface points (:meth:`grasp_observation`).
     """
 
     def __init__(
@@ -37,8 +40,10 @@ class LongHorizonSim(SimRobot):
         layout: LongHorizonLayout | None = None,
         control_hz: float = 50.0,
         magnet: MagnetConfig | None = None,
+        cloud_seed: int = 0,
     ) -> None:
         self.layout = layout or LongHorizonLayout.nominal()
+        self.bottle_cloud = ObjectCloud(BOTTLE, cloud_seed)
         self._magnet_config = magnet or MagnetConfig()
         self.flange: ElectromagneticFlange | None = None
         self.on_tick: TickHook | None = None
@@ -70,6 +75,22 @@ class LongHorizonSim(SimRobot):
         if self.on_tick is not None:
             self.on_tick(state)
         return state
+
+    def grasp_observation(self) -> GraspObservation:
+        """What the diffusion grasp policy observes now (``Handroid/Grasp-v0``'s observation,
+        base frame = world): the arm's and Handroid's joints, the bottle's cloud at its pose
+        (the truth here; a pose tracker's estimate on hardware), its pose and the flange's."""
+        state = self.read_state()
+        body = self.model.body(BOTTLE_BODY).id
+        pos, quat = self.data.xpos[body].copy(), self.data.xquat[body].copy()
+        ee_pos, ee_quat = flange_pose(self.model, self.data)
+        assert state.arm_position is not None  # the scene has the arm
+        return {
+            "state": np.concatenate([state.arm_position, state.position]).astype(np.float32),
+            "point_cloud": self.bottle_cloud.at(pos, quat),
+            "object_pose": np.concatenate([pos, quat]).astype(np.float32),
+            "ee_pose": np.concatenate([ee_pos, ee_quat]).astype(np.float32),
+        }
 
     @property
     def joint_targets(self) -> np.ndarray:

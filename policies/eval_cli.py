@@ -6,9 +6,11 @@ task program over held-out layouts (``long-horizon``)."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 from envs.objects import OBJECTS
+from policies.task_cli import add_grasp_policy_argument, grasp_policy_option
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -131,6 +133,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     h.add_argument("--record", action="store_true", help="write each trial as DIR/episodes/seed_S.mcap")
     h.add_argument("--out", type=Path, required=True, help="folder for results.json and timeline.png")
+    add_grasp_policy_argument(h)
     h.set_defaults(run=_eval_long_horizon)
 
 
@@ -272,12 +275,13 @@ def _eval_long_horizon(args: argparse.Namespace) -> int:
 
     trial_seeds(args.seed, args.trials)  # bad numbers fail here, before anything is written
     out = check_output(args.out, "out", folder=True, error=ProgramError)
-    config = ProgramConfig()
+    grasp = grasp_policy_option(args.grasp_policy)
+    config = ProgramConfig(pick_place=replace(ProgramConfig().pick_place, grasp_policy=grasp))
     if args.walker is not None:
         from policies.velocity.evaluate import load_controller
 
         load_controller(args.walker)  # a bad folder fails here, before anything runs
-        config = ProgramConfig(walk=WalkConfig(policy=args.walker))
+        config = replace(config, walk=WalkConfig(policy=args.walker))
     payload = evaluate_long_horizon(args.trials, args.seed, out, args.start_at, config, args.record)
     print("\n".join(results_lines(payload)))
     print(f"wrote {out / 'results.json'}, timeline.png")

@@ -1,7 +1,8 @@
 """``handroid task``: run a multi-phase task program in simulation.
 
     handroid task long-horizon [--seed S] --out DIR [--record] [--start-at PHASE] [--until PHASE]
-                               [--walker DIR]
+                               [--walker DIR] [--grasp-policy DIR|scripted]
+    handroid task long-horizon-grasps [--episodes N] [--seed S] --out DIR
 
 Runs the long-horizon task program (``docs/long_horizon.md``) once on the layout of ``--seed``
 (``EVAL_SEEDS`` 10000-10019 are held out for evaluation) and writes ``DIR/results.json`` (the
@@ -10,16 +11,22 @@ layout, every phase's outcome, the run's reason); ``--record`` also writes the e
 built from the layout (``policies/long_horizon/start_states.py``: a measurement of the phases
 from there, not of the whole sequence); ``--until PHASE`` stops after that phase; ``--walker``
 names the velocity policy (or distilled student) the humanoid walks with (default: the shipped
-teacher). Prints one line per phase and a summary. Exit status 0 when every phase run
-succeeded, 1 when a phase failed (a full run today: always, at ``navigate``: the walking
-policy cannot turn round the obstacle), 2 on bad input.
+teacher); ``--grasp-policy`` the diffusion grasp policy of ``pick_place`` (``scripted``: the
+scripted side grasp). Prints one line per phase and a summary. Exit status 0 when every phase
+run succeeded, 1 when a phase failed, 2 on bad input.
+
+``long-horizon-grasps`` records the ``pick_place`` phase's scripted bottle grasp on the layouts
+of seeds S, S+1, ... (default 1000: disjoint from every evaluation set) as MCAP episodes
+``DIR/episodes/seed_S.mcap`` and converts them into the LeRobot dataset ``DIR/dataset``, the
+demonstrations ``handroid train grasp`` trains the scene's grasp policy on
+(``policies/long_horizon/grasp_demos.py``). Exit status 0 when every grasp lifted the bottle.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from handroid_data.errors import HandroidError, check_output
@@ -63,7 +70,68 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="velocity policy or student folder to walk with (default: assets/policies/velocity)",
     )
+    add_grasp_policy_argument(long)
     long.set_defaults(run=_run_long_horizon)
+    demos = sub.add_parser(
+        "long-horizon-grasps",
+        help="record scripted bottle grasps in the long-horizon scene as a LeRobot dataset",
+        description="record the pick_place phase's scripted bottle grasp on seeded layouts "
+        "(demonstrations for handroid train grasp)",
+    )
+    demos.add_argument("--episodes", type=int, default=60, help="demonstrations (default 60)")
+    demos.add_argument("--seed", type=int, default=1000, help="first layout seed (default 1000)")
+    demos.add_argument(
+        "--out", type=Path, required=True, help="folder: episodes/ (MCAP) and dataset/ (LeRobot)"
+    )
+    demos.set_defaults(run=_record_grasps)
+
+
+def add_grasp_policy_argument(parser: argparse.ArgumentParser) -> None:
+    """``--grasp-policy DIR|scripted`` (``handroid task`` and ``handroid eval long-horizon``)."""
+    parser.add_argument(
+        "--grasp-policy",
+        default=None,
+        metavar="DIR|scripted",
+        help="diffusion grasp policy folder for pick_place, or 'scripted' (default: the shipped "
+        "assets/policies/grasp_long_horizon)",
+    )
+
+
+def grasp_policy_option(value: str | None) -> Path | None:
+    """The ``PickPlaceConfig.grasp_policy`` for ``--grasp-policy`` (``None`` = scripted), the
+    folder checked; raises :class:`TaskCliError` for a folder that is not a grasp policy."""
+    from policies.long_horizon.pick_place import PickPlaceConfig
+
+    if value is None:
+        return PickPlaceConfig().grasp_policy
+    if value == "scripted":
+        return None
+    path = Path(value)
+    if not (path / "config.json").is_file() or not (path / "model.safetensors").is_file():
+        raise TaskCliError(
+            f"--grasp-policy: {path}: expected 'scripted' or a grasp policy folder "
+            "(handroid train grasp --out: config.json and model.safetensors)"
+        )
+    return path
+
+
+def _record_grasps(args: argparse.Namespace) -> int:
+    if args.episodes < 1:
+        raise TaskCliError(f"--episodes: expected an integer >= 1, got {args.episodes}")
+    from envs.long_horizon_scene import LongHorizonLayout
+
+    LongHorizonLayout.from_seed(args.seed)  # a bad seed fails here, before anything is written
+    out = check_output(args.out, "out", folder=True, error=TaskCliError)
+    check_output(out / "dataset", "out", new=True, error=TaskCliError)
+    from policies.long_horizon.grasp_demos import collect_grasp_demos
+
+    done = collect_grasp_demos(args.episodes, args.seed, out)
+    print(
+        f"recorded {done.episodes} grasps ({done.successes} lifted) in {done.seconds:.0f} s "
+        f"-> {out / 'episodes'}"
+    )
+    print(done.report.summary())
+    return 0 if done.successes == done.episodes and not done.report.skipped else 1
 
 
 def _run_long_horizon(args: argparse.Namespace) -> int:
@@ -82,10 +150,12 @@ def _run_long_horizon(args: argparse.Namespace) -> int:
     from policies.long_horizon.walking import WalkConfig
     from policies.velocity.evaluate import load_controller
 
-    config = ProgramConfig()
+    config = ProgramConfig(
+        pick_place=replace(ProgramConfig().pick_place, grasp_policy=grasp_policy_option(args.grasp_policy))
+    )
     if args.walker is not None:
         load_controller(args.walker)  # a bad folder fails here, before anything is written
-        config = ProgramConfig(walk=WalkConfig(policy=args.walker))
+        config = replace(config, walk=WalkConfig(policy=args.walker))
     out.mkdir(parents=True, exist_ok=True)
     record = episode if args.record else None
     result, layout = run_episode(args.seed, record, config, args.until, args.start_at)
@@ -98,6 +168,7 @@ def _run_long_horizon(args: argparse.Namespace) -> int:
         "start_at": args.start_at,
         "until": args.until,
         "walker": str(config.walk.policy),
+        "grasp_policy": str(config.pick_place.grasp_policy or "scripted"),
         "layout": asdict(layout),
         **result.to_dict(),
     }

@@ -154,7 +154,12 @@ def test_ankle_balance_pitches_the_body_back_over_its_soles(sim: LongHorizonSim)
     from envs.velocity_task import DEFAULT_POSE
     from handroid_data.spec import SPEC
     from policies.long_horizon.docking import AnkleBalance
-    from policies.long_horizon.start_states import ROOT_JOINT, dock_standing_pose, set_free_pose, standing_height
+    from policies.long_horizon.start_states import (
+        ROOT_JOINT,
+        dock_standing_pose,
+        set_free_pose,
+        standing_height,
+    )
 
     nominal_start(sim, "dock")
     spot, heading = dock_standing_pose(sim.layout.box_xy)

@@ -85,7 +85,9 @@ class AnkleBalance:
         soles = np.mean([d.geom_xpos[m.geom(name).id][:2] for name in FEET], axis=0)
         x = float((d.subtree_com[m.body(TORSO).id][:2] - soles) @ forward)
         pitch_rate = float((rot.T @ d.cvel[m.body(TORSO).id][:3])[1])
-        delta = weight * float(np.clip(self.kp * (self.x_ref - x) - self.kd * pitch_rate, -self.limit, self.limit))
+        delta = weight * float(
+            np.clip(self.kp * (self.x_ref - x) - self.kd * pitch_rate, -self.limit, self.limit)
+        )
         out = targets.copy()
         out[_ANKLES] += delta
         return out

@@ -149,6 +149,7 @@ def evaluate_long_horizon(
         "start_at": start_at or PHASE_NAMES[0],
         "per_phase_measurement": start_at not in (None, PHASE_NAMES[0]),
         "walker": str(config.walk.policy),
+        "grasp_policy": str(config.pick_place.grasp_policy or "scripted"),
         **summarize(runs, phases),
         "trials_detail": runs,
     }

@@ -43,7 +43,13 @@ from envs.long_horizon_task import (
 )
 from envs.velocity_task import DEFAULT_POSE
 from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
-from policies.long_horizon.docking import RETREAT_OFFSET, DockConfig, offset_flange_target, play_poses, run_dock
+from policies.long_horizon.docking import (
+    RETREAT_OFFSET,
+    DockConfig,
+    offset_flange_target,
+    play_poses,
+    run_dock,
+)
 from policies.long_horizon.pick_place import PickPlaceConfig, run_pick_place
 from policies.long_horizon.program import TASK_TEXT, Phase, PhaseContext, ProgramError, RunResult, run_program
 from policies.long_horizon.start_states import dock_standing_pose, nominal_start
@@ -102,7 +108,7 @@ class ProgramConfig:
             docking spot).
         push: how the box is pushed.
         dock: the docking posture and the arm's approach.
-        pick_place: the scripted grasp and placing of the bottle.
+        pick_place: the grasp (by the diffusion grasp policy or scripted) and the placing of the bottle.
     """
 
     timeouts: dict[str, float] = field(
@@ -251,6 +257,7 @@ def long_horizon_phases(config: ProgramConfig | None = None) -> tuple[Phase, ...
             t["pick_place"],
             run=partial(run_pick_place, config=config.pick_place),
             settle_s=s,
+            log_cloud=True,
         ),
     )
 
@@ -286,7 +293,7 @@ def run_episode(
     if last < first:
         raise ProgramError(f"until: expected {start_at!r} or a later phase, got {until!r}")
     layout = LongHorizonLayout.from_seed(seed)
-    sim = LongHorizonSim(layout)
+    sim = LongHorizonSim(layout, cloud_seed=seed)
     if start_at is not None:
         nominal_start(sim, start_at)
     phases = long_horizon_phases(config)[first : last + 1]

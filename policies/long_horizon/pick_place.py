@@ -1,8 +1,11 @@
-"""Phase ``pick_place``, **scripted** (not the diffusion grasp policy): the re-docked hand grasps
-the bottle from the side and places it upright into the box.
+"""Phase ``pick_place``: the re-docked hand grasps the bottle from the side and places it upright
+into the box. The grasp (steps 1-4) is either the diffusion grasp policy of
+``PickPlaceConfig.grasp_policy`` (:mod:`policies.long_horizon.policy_grasp`, trained on
+demonstrations of the scripted grasp below: :mod:`policies.long_horizon.grasp_demos`) or scripted;
+the carry and place (steps 5-6) are scripted.
 
-A first implementation with the bottle's and the box's poses known (read from the simulation;
-on hardware a pose tracker would give them). The grasp is the scripted grasp operator's
+The scripted steps know the bottle's and the box's poses (read from the simulation; on hardware
+a pose tracker would give them). The scripted grasp is the scripted grasp operator's
 ``side`` strategy (``recorders/grasp_operator.py``, ``GraspScript._plan_side``; re-derived
 here because ``policies`` may not import ``recorders``): the palm faces the bottle radially
 from the arm base, the fingers (stacked vertically) point across it and wrap round it as the
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -42,8 +46,11 @@ from envs.long_horizon_scene import BOTTLE, BOTTLE_BODY, BOX, BOX_BODY
 from envs.long_horizon_task import body_pose
 from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
 from handroid_data.arm_spec import ARM_HOME
+from policies.long_horizon.policy_grasp import policy_grasp
 from policies.long_horizon.program import PhaseContext, ProgramError, require_positive
 
+SCRIPTED_GRASP_STEPS = ("clear_s", "pre_grasp_s", "descend_s", "advance_s", "close_s", "lift_s")
+"""The durations of steps 1-4 (the grasp that ``grasp_policy`` replaces)."""
 MAX_JOINT_STEP = 0.04
 """Largest change (rad) of an arm joint target in one 20 ms control period (2 rad/s) on a line."""
 # Torso axes of the side grasp at bearing 0: x (palm normal) along +x, y down, z (thumb) to +y.
@@ -76,6 +83,11 @@ class PickPlaceConfig:
             fractions of the bearing from the bottle to the box (the first the arm reaches).
         clear_s, pre_grasp_s, descend_s, advance_s, close_s, lift_s, carry_s, lower_s, open_s,
             withdraw_s, rise_s: the steps' durations.
+        grasp_policy: a diffusion grasp policy folder (``handroid train grasp``) that grasps and
+            lifts the bottle instead of the scripted steps 1-4
+            (:func:`policies.long_horizon.policy_grasp.policy_grasp`); ``None``: scripted.
+        policy_grasp_s: how long (s) the policy drives before the carry (its demonstrations'
+            steps 1-4 last 8.5 s).
     """
 
     height: float = 0.08
@@ -105,6 +117,8 @@ class PickPlaceConfig:
     open_s: float = 0.8
     withdraw_s: float = 1.0
     rise_s: float = 1.0
+    grasp_policy: Path | None = None
+    policy_grasp_s: float = 9.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -137,8 +151,12 @@ class PickPlaceConfig:
 
     @property
     def action_s(self) -> float:
-        """Length (s) of the whole action."""
-        return sum(getattr(self, n) for n in self.__dataclass_fields__ if n.endswith("_s"))
+        """Length (s) of the whole action: the grasp (the scripted steps, or ``policy_grasp_s``)
+        and the place."""
+        durations = [n for n in self.__dataclass_fields__ if n.endswith("_s") and n != "policy_grasp_s"]
+        place = sum(getattr(self, n) for n in durations if n not in SCRIPTED_GRASP_STEPS)
+        scripted = sum(getattr(self, n) for n in SCRIPTED_GRASP_STEPS)
+        return place + (scripted if self.grasp_policy is None else self.policy_grasp_s)
 
 
 def power_grasp_pose(config: PickPlaceConfig, closure: float) -> np.ndarray:
@@ -260,10 +278,9 @@ def _carry_pose(
     raise AssertionError("unreachable")  # ctx.fail raises
 
 
-def run_pick_place(ctx: PhaseContext, config: PickPlaceConfig) -> None:
-    """Phase 5's action (module docstring): grasp the bottle from the side, carry it over the
-    box, lower it in, release, withdraw. Fails the phase (``ctx.fail``) when a pose is out of
-    the arm's reach or the bottle is not in the hand after the lift."""
+def scripted_grasp(ctx: PhaseContext, config: PickPlaceConfig) -> None:
+    """Steps 1-4 (module docstring): clear the floor, pre-grasp, advance, close, lift. Fails
+    the phase (``ctx.fail``) when the pre-grasp is out of the arm's reach."""
     # Lines are tracked without the pull toward ARM_HOME: from the dock's pose it slides the
     # redundant arm along its null space (0.7 rad in one period for a 0.5 mm step), which tears
     # the plate off the magnet. The far poses (pre-grasp, over the box) are solved with it, so
@@ -295,6 +312,18 @@ def run_pick_place(ctx: PhaseContext, config: PickPlaceConfig) -> None:
     move_flange(ctx, ik, flange_for_torso(grasp_pos, rot), config.close_s, (opened, closed))
     move_flange(ctx, ik, flange_for_torso(grasp_pos + [0.0, 0.0, config.lift], rot), config.lift_s)
 
+
+def run_pick_place(ctx: PhaseContext, config: PickPlaceConfig) -> None:
+    """Phase 5's action (module docstring): grasp the bottle (:func:`scripted_grasp`, or the
+    diffusion grasp policy of ``config.grasp_policy``), check it is in the hand, carry it over
+    the box, lower it in, release, withdraw. Fails the phase (``ctx.fail``) when a pose is out of
+    the arm's reach or the bottle is not in the hand after the lift."""
+    if config.grasp_policy is None:
+        scripted_grasp(ctx, config)
+    else:
+        policy_grasp(ctx, config.grasp_policy, config.policy_grasp_s)
+    sim, ik, far = ctx.sim, ArmIK(posture_cost=0.0), ArmIK()
+    opened = power_grasp_pose(config, 0.0)
     bottle, _ = body_pose(sim, BOTTLE_BODY)
     if bottle[2] < config.lift / 2:
         ctx.fail(f"the bottle is not in the hand after the lift: its base at {bottle[2]:.3f} m")
@@ -316,7 +345,7 @@ def run_pick_place(ctx: PhaseContext, config: PickPlaceConfig) -> None:
     move_flange(ctx, ik, flange_for_torso(torso_for_bottle(floor), place_rot), config.lower_s)
     ctx.event("task", text="release the bottle into the box", action="release")
     here = flange_for_torso(torso_for_bottle(floor), place_rot)
-    move_flange(ctx, ik, here, config.open_s, (closed, opened))
+    move_flange(ctx, ik, here, config.open_s, (sim.joint_targets, opened))
     # Straight up first: the open fingers slide up off the bottle. Backing off along the palm
     # normal first drew the fingertips (beyond the bottle) through it and dragged the box 12 cm.
     up = torso_for_bottle(floor) + [0.0, 0.0, config.rise]

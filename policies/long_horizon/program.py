@@ -77,6 +77,9 @@ class Phase:
         run: the phase's action, or ``None`` while the phase is not implemented.
         settle_s: how long (s) the check must hold without a break after the action.
         abort: called every tick; a returned text fails the phase at once with that reason.
+        log_cloud: also record the bottle's 512-point cloud every tick (``/points``, base frame:
+            what the diffusion grasp policy observes), for a phase whose recording is a grasp
+            demonstration.
     """
 
     name: str
@@ -86,6 +89,7 @@ class Phase:
     run: Callable[[PhaseContext], None] | None = None
     settle_s: float = 0.5
     abort: Abort | None = None
+    log_cloud: bool = False
 
     def __post_init__(self) -> None:
         if not self.name or not self.name.isidentifier():
@@ -201,6 +205,8 @@ class PhaseContext:
         its deadline or on its abort condition."""
         if self.sink is not None:
             log_tick(self.sink, self.sim, state)
+            if self.phase.log_cloud:
+                self.sink.log_points(state.time, self.sim.grasp_observation()["point_cloud"])
         if self.phase.abort is not None:
             reason = self.phase.abort(self.sim)
             if reason is not None:
@@ -210,14 +216,18 @@ class PhaseContext:
             raise _PhaseStop(f"phase {self.phase.name} timed out after {self.phase.timeout_s:g} s: {detail}")
 
 
-def log_tick(sink: EpisodeSink, sim: LongHorizonSim, state: RobotState) -> None:
-    """One control period's streams: joints and targets, the arm, the IMUs, the flange pose and
-    the bottle's pose (base frame = world), at ``state.time``."""
+def log_tick(sink: EpisodeSink, sim: LongHorizonSim, state: RobotState, commands: bool = True) -> None:
+    """One control period's streams, the state ``state`` at the period's end (``state.time``):
+    the joints, the arm, the IMUs, the flange pose and the bottle's pose (base frame = world);
+    with ``commands``, the joint and arm targets that drove the period, stamped at its start
+    (``state.time - control_dt``: a command is logged when it is sent, as the teleop loop
+    does, so a dataset pairs each state with the targets sent next)."""
     t = state.time
     sink.log_joint_states(t, state.position, state.velocity, state.effort)
-    sink.log_joint_commands(t, sim.joint_targets)
     sink.log_arm_joint_states(t, state.arm_position, state.arm_velocity, state.arm_effort)
-    sink.log_arm_joint_commands(t, sim.arm_targets)
+    if commands:
+        sink.log_joint_commands(t - sim.control_dt, sim.joint_targets)
+        sink.log_arm_joint_commands(t - sim.control_dt, sim.arm_targets)
     for name, imu in state.imu.items():
         sink.log_imu(name, t, imu.quat, imu.angular_velocity, imu.linear_acceleration)
     m, d = sim.model, sim.data
@@ -287,7 +297,7 @@ def run_program(sim: LongHorizonSim, phases: Sequence[Phase], sink: EpisodeSink 
         t0 = sim.data.time
         sink.log_event(t0, "start", layout=asdict(sim.layout))
         sink.log_event(t0, "task", text=TASK_TEXT, phases=names)
-        log_tick(sink, sim, sim.read_state())
+        log_tick(sink, sim, sim.read_state(), commands=False)  # the first period logs its targets
     results: list[PhaseResult] = []
     walker: Controller | None = None
     for index, phase in enumerate(phases):
