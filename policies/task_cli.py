@@ -11,9 +11,10 @@ layout, every phase's outcome, the run's reason); ``--record`` also writes the e
 built from the layout (``policies/long_horizon/start_states.py``: a measurement of the phases
 from there, not of the whole sequence); ``--until PHASE`` stops after that phase; ``--walker``
 names the velocity policy (or distilled student) the humanoid walks with (default: the shipped
-teacher); ``--grasp-policy`` the diffusion grasp policy of ``pick_place`` (``scripted``: the
-scripted side grasp). Prints one line per phase and a summary. Exit status 0 when every phase
-run succeeded, 1 when a phase failed, 2 on bad input.
+teacher); ``--grasp-policy`` the diffusion grasp policy of ``pick_place`` (default: the shipped
+``assets/policies/grasp_long_horizon``; ``scripted``: the scripted side grasp). Prints one
+line per phase and a summary. Exit status 0 when every phase run succeeded, 1 when a phase
+failed, 2 on bad input.
 
 ``long-horizon-grasps`` records the ``pick_place`` phase's scripted bottle grasp on the layouts
 of seeds S, S+1, ... (default 1000: disjoint from every evaluation set) as MCAP episodes
@@ -92,21 +93,20 @@ def add_grasp_policy_argument(parser: argparse.ArgumentParser) -> None:
         "--grasp-policy",
         default=None,
         metavar="DIR|scripted",
-        help="diffusion grasp policy folder for pick_place, or 'scripted' (default: the shipped "
-        "assets/policies/grasp_long_horizon)",
+        help="diffusion grasp policy folder (handroid train grasp) that grasps the bottle in "
+        "pick_place, or 'scripted' (the scripted side grasp); default: assets/policies/grasp_long_horizon",
     )
 
 
 def grasp_policy_option(value: str | None) -> Path | None:
-    """The ``PickPlaceConfig.grasp_policy`` for ``--grasp-policy`` (``None`` = scripted), the
-    folder checked; raises :class:`TaskCliError` for a folder that is not a grasp policy."""
-    from policies.long_horizon.pick_place import PickPlaceConfig
-
-    if value is None:
-        return PickPlaceConfig().grasp_policy
+    """The ``PickPlaceConfig.grasp_policy`` for ``--grasp-policy`` (absent: the shipped one;
+    ``scripted``: ``None``), the folder checked; raises :class:`TaskCliError` for a folder that
+    is not a grasp policy."""
     if value == "scripted":
         return None
-    path = Path(value)
+    from policies.long_horizon.pick_place import SHIPPED_GRASP_POLICY
+
+    path = SHIPPED_GRASP_POLICY if value is None else Path(value)
     if not (path / "config.json").is_file() or not (path / "model.safetensors").is_file():
         raise TaskCliError(
             f"--grasp-policy: {path}: expected 'scripted' or a grasp policy folder "

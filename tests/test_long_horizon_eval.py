@@ -65,7 +65,7 @@ def test_the_cli_writes_results_and_a_timeline_for_held_out_layouts(tmp_path, ca
     # pick_place from its start state: the scripted grasp, about 3 s of CPU a trial.
     out = tmp_path / "eval"
     argv = ["eval", "long-horizon", "--trials", "2", "--start-at", "pick_place", "--out", str(out)]
-    argv.append("--record")
+    argv += ["--record", "--grasp-policy", "scripted"]  # the policy's grasp: test_long_horizon_grasp.py
     code = main(argv)
     results = json.loads((out / "results.json").read_text())
     assert results["seeds"] == [10000, 10001] and results["held_out"] and results["per_phase_measurement"]

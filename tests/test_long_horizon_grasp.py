@@ -86,8 +86,10 @@ def test_a_policy_grasp_that_does_not_lift_the_bottle_fails_the_phase(tmp_path) 
     assert result.reason.startswith("phase pick_place failed: the bottle is not in the hand after the lift")
     reader = EpisodeReader(tmp_path / "e.mcap")
     assert len(reader.points()[0]) >= 0.3 * 50
+    _, arm = reader.arm_joint_commands()  # the policy's arm targets move at most 0.04 rad a period
+    assert np.abs(np.diff(arm[:15], axis=0)).max() <= 0.04 + 1e-9
     assert any(e.get("text") == "grasp the bottle (diffusion grasp policy)" for e in reader.events())
-    scripted = ProgramConfig().pick_place
+    scripted = replace(pick, grasp_policy=None)
     assert math.isclose(scripted.action_s - pick.action_s, 8.5 - 0.3)  # the policy replaces steps 1-4
 
 
@@ -95,3 +97,15 @@ def test_the_grasp_policy_option_names_a_bad_folder(tmp_path, capsys) -> None:
     code = main(["task", "long-horizon", "--out", str(tmp_path / "o"), "--grasp-policy", str(tmp_path)])
     assert code == 2
     assert "--grasp-policy" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_shipped_grasp_policy_picks_the_bottle_and_the_place_follows() -> None:
+    """``assets/policies/grasp_long_horizon`` (the default) on development layout 5, from
+    ``pick_place``'s start: it lifts the bottle, the scripted carry puts it into the box
+    (about 25 s of CPU)."""
+    from policies.long_horizon.pick_place import SHIPPED_GRASP_POLICY
+
+    assert ProgramConfig().pick_place.grasp_policy == SHIPPED_GRASP_POLICY
+    result, _ = run_episode(5, start_at="pick_place")
+    assert result.success, result.reason

@@ -14,7 +14,7 @@ from envs.long_horizon_task import body_pose, check_pick_place
 from envs.scenes import TORSO_HALF
 from handroid_data.spec import SPEC
 from policies.long_horizon.docking import seat_pose
-from policies.long_horizon.phases import run_episode
+from policies.long_horizon.phases import ProgramConfig, run_episode
 from policies.long_horizon.pick_place import PickPlaceConfig, flange_for_torso, power_grasp_pose, side_grasp
 from policies.long_horizon.program import ProgramError
 
@@ -71,7 +71,8 @@ def test_the_flange_for_the_docked_torso_is_the_flange_it_hangs_on() -> None:
 
 def test_pick_place_puts_the_bottle_into_the_box_from_its_start_state() -> None:
     # Development seed 1 (about 3 s of CPU): the scripted grasp, carry and release.
-    result, _ = run_episode(1, start_at="pick_place")
+    config = ProgramConfig(pick_place=PickPlaceConfig(grasp_policy=None))
+    result, _ = run_episode(1, config=config, start_at="pick_place")
     phase = result.phases[-1]
     assert result.success, result.reason
     assert phase.name == "pick_place" and phase.end_s - phase.start_s < 20.0

@@ -49,6 +49,8 @@ from handroid_data.arm_spec import ARM_HOME
 from policies.long_horizon.policy_grasp import policy_grasp
 from policies.long_horizon.program import PhaseContext, ProgramError, require_positive
 
+SHIPPED_GRASP_POLICY = Path(__file__).resolve().parents[2] / "assets" / "policies" / "grasp_long_horizon"
+"""The diffusion grasp policy trained in this scene (``docs/long_horizon.md``), the default grasp."""
 SCRIPTED_GRASP_STEPS = ("clear_s", "pre_grasp_s", "descend_s", "advance_s", "close_s", "lift_s")
 """The durations of steps 1-4 (the grasp that ``grasp_policy`` replaces)."""
 MAX_JOINT_STEP = 0.04
@@ -85,7 +87,8 @@ class PickPlaceConfig:
             withdraw_s, rise_s: the steps' durations.
         grasp_policy: a diffusion grasp policy folder (``handroid train grasp``) that grasps and
             lifts the bottle instead of the scripted steps 1-4
-            (:func:`policies.long_horizon.policy_grasp.policy_grasp`); ``None``: scripted.
+            (:func:`policies.long_horizon.policy_grasp.policy_grasp`; default: the shipped
+            :data:`SHIPPED_GRASP_POLICY`); ``None``: the scripted steps.
         policy_grasp_s: how long (s) the policy drives before the carry (its demonstrations'
             steps 1-4 last 8.5 s).
     """
@@ -117,7 +120,7 @@ class PickPlaceConfig:
     open_s: float = 0.8
     withdraw_s: float = 1.0
     rise_s: float = 1.0
-    grasp_policy: Path | None = None
+    grasp_policy: Path | None = SHIPPED_GRASP_POLICY
     policy_grasp_s: float = 9.0
 
     def __post_init__(self) -> None:

@@ -22,6 +22,11 @@ from policies.grasp_policy.controller import GraspController, load_controller
 from policies.grasp_policy.flange_space import ARM_DOF
 from policies.long_horizon.program import PhaseContext
 
+MAX_JOINT_STEP = 0.04
+"""Largest change (rad) of an arm joint target in one period: the policy's flange targets go
+through IK with a posture pull, whose first solve from the dock's pose moves the redundant arm
+along its null space fast enough to tear the plate off the magnet (``pick_place.MAX_JOINT_STEP``)."""
+
 
 @lru_cache(maxsize=2)
 def _controller(policy: Path) -> GraspController:
@@ -36,4 +41,6 @@ def policy_grasp(ctx: PhaseContext, policy: Path, seconds: float) -> None:
     ctx.event("task", text="grasp the bottle (diffusion grasp policy)", action="grasp", policy=str(policy))
     for _ in range(int(round(seconds / ctx.sim.control_dt))):
         action = np.clip(controller.act(ctx.sim.grasp_observation()), ACTION_LOWER, ACTION_UPPER)
-        ctx.tick(joint_targets=action[ARM_DOF:], arm_targets=action[:ARM_DOF])
+        arm = ctx.sim.arm_targets
+        arm = arm + np.clip(action[:ARM_DOF] - arm, -MAX_JOINT_STEP, MAX_JOINT_STEP)
+        ctx.tick(joint_targets=action[ARM_DOF:], arm_targets=arm)
