@@ -1,7 +1,9 @@
 """Frames of one long-horizon run, rendered by MuJoCo (EGL, offscreen): the picture of what the
 program does, phase by phase, for the README (a Rerun screenshot needs a display).
 
-    .venv/bin/python benchmarks/long_horizon_frames.py [--seed 60000] [--out benchmarks/results/long_horizon/frames.png]
+    .venv/bin/python benchmarks/long_horizon_frames.py [--seed 60000] [--out PNG]
+
+(default ``--out``: ``benchmarks/results/long_horizon/frames.png``)
 
 Runs the program once on the layout of ``--seed`` with the default settings and renders the
 scene at the start and when each phase ends (its ``success`` event), plus mid-phase frames of
@@ -87,7 +89,8 @@ def main() -> None:
     for ax, (t, label, image) in zip(axes.ravel(), frames, strict=False):
         ax.imshow(image)
         ax.set_title(f"{t:5.1f} s  {label}", fontsize=10)
-    fig.suptitle(f"long-horizon task, layout seed {args.seed}: {result.reason} ({result.end_s:.0f} s simulated)")
+    title = f"long-horizon task, layout seed {args.seed}: {result.reason} ({result.end_s:.0f} s simulated)"
+    fig.suptitle(title)
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=80)

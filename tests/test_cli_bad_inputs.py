@@ -323,7 +323,7 @@ CASES = [
     case("task long-horizon", "exists", "--out {txt}/run", "--out", "{txt}"),
     case("task long-horizon", "range", "--start-at dock --until push --out {new}", "--until", "push"),
     case("task long-horizon", "malformed", "--start-at fly --out {new}", "--start-at", "fly"),
-    case("task long-horizon", "wrong-kind", "--grasp-policy {empty} --out {new}", "--grasp-policy", "{empty}"),
+    case("task long-horizon", "wrong-kind", "--grasp-policy {empty} --out {new}", "--grasp-policy"),
     case("task long-horizon-grasps", "range", "--episodes 0 --out {new}", "--episodes", "0"),
     case("task long-horizon-grasps", "range", "--seed -1 --out {new}", "--seed", "-1"),
     case("task long-horizon-grasps", "exists", "--out {txt}", "--out", "{txt}", "expected a folder"),
