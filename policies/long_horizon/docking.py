@@ -60,7 +60,8 @@ class AnkleBalance:
     ``kp (x_ref − x) − kd ω_y``, clipped to ``±limit``, where x is the whole robot's centre of
     mass ahead of the soles' midpoint along the torso's heading (m; from the joint encoders and
     the IMU on hardware, read from the simulation here), ω_y the torso IMU's pitch rate (rad/s,
-    + pitching forward) and ``x_ref`` the offset held. ``kp = kd = 0``: open loop.
+    + pitching forward) and ``x_ref`` the offset held. ``kp = kd = 0``: open loop (the gains'
+    measurements: ``docs/long_horizon.md``, *Docking*).
 
     Args:
         kp: ankle target (rad) per m of centre-of-mass error (+ pitches the body forward).
@@ -93,8 +94,8 @@ class AnkleBalance:
         return out
 
 
-_LEG_PITCH = [[SPEC.joint_names.index(f"{leg}_flex{k}") for k in (1, 2, 3)] for leg in ("m3", "m4")]
-_ANKLES = [chain[2] for chain in _LEG_PITCH]
+_ANKLES = [SPEC.joint_names.index(f"{leg}_flex3") for leg in ("m3", "m4")]
+"""The two ankle pitch joints (modules III and IV's distal flexion in the humanoid)."""
 
 
 @dataclass(frozen=True)

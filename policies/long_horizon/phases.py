@@ -180,12 +180,12 @@ STAND_S = 0.5
 
 def run_walk_and_dock(ctx: PhaseContext, walk: WalkConfig, dock: DockConfig) -> None:
     """Phase 4's action: a humanoid still under the walker (after a real push) first walks to
-    the docking spot (:func:`~policies.long_horizon.start_states.dock_standing_pose`, where the
-    arm reaches its back plate; a push leaves it wherever the box stopped), facing the way it
-    walks until close and then turning on the spot (it barely steps sideways), stands for
-    ``STAND_S``, blends its joint targets to the default pose over ``STAND_S`` and holds them as
-    long (the pose the crouch starts from at the nominal start); then
-    :func:`~policies.long_horizon.docking.run_dock`."""
+    the docking spot behind the box where the push left it
+    (:func:`~policies.long_horizon.start_states.dock_standing_pose`, where the arm reaches its
+    back plate), facing the way it walks until close and then turning on the spot (it barely
+    steps sideways), stands for ``STAND_S``, moves its joint targets to the default pose over
+    ``STAND_S`` and holds them as long, both under the dock's ankle balance (the pose the
+    crouch starts from at the nominal start); then :func:`~policies.long_horizon.docking.run_dock`."""
     if ctx.walker is not None:
         spot, heading = dock_standing_pose(ctx.sim.layout.box_xy, body_pose(ctx.sim, BOX_BODY)[0])
         ctx.event("task", text="walk to the docking spot", action="walk", route=np.round(spot, 4).tolist())

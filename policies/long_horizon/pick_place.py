@@ -47,14 +47,12 @@ from envs.long_horizon_task import body_pose
 from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
 from handroid_data.arm_spec import ARM_HOME
 from policies.long_horizon.policy_grasp import policy_grasp
-from policies.long_horizon.program import PhaseContext, ProgramError, require_positive
+from policies.long_horizon.program import MAX_JOINT_STEP, PhaseContext, ProgramError, require_positive
 
 SHIPPED_GRASP_POLICY = Path(__file__).resolve().parents[2] / "assets" / "policies" / "grasp_long_horizon"
 """The diffusion grasp policy trained in this scene (``docs/long_horizon.md``), the default grasp."""
 SCRIPTED_GRASP_STEPS = ("clear_s", "pre_grasp_s", "descend_s", "advance_s", "close_s", "lift_s")
 """The durations of steps 1-4 (the grasp that ``grasp_policy`` replaces)."""
-MAX_JOINT_STEP = 0.04
-"""Largest change (rad) of an arm joint target in one 20 ms control period (2 rad/s) on a line."""
 # Torso axes of the side grasp at bearing 0: x (palm normal) along +x, y down, z (thumb) to +y.
 _SIDE_AXES = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 

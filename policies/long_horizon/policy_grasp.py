@@ -6,8 +6,10 @@ every 20 ms control period it observes what ``Handroid/Grasp-v0`` gives it
 (:meth:`envs.long_horizon_sim.LongHorizonSim.grasp_observation`: the 7 arm and 27 Handroid
 joints, the bottle's 512-point cloud, the flange pose; base frame = world) and returns the 34
 joint targets, deployed as the paper's (temporal ensembling at every step), clipped to the
-joint limits. After ``seconds`` the scripted carry and place take over from wherever the bottle
-sits in the hand.
+joint limits, each arm joint moved at most ``MAX_JOINT_STEP`` a period (the controller's IK, with
+its pull toward ``ARM_HOME``, first slides the redundant arm along its null space from the dock's
+pose fast enough to tear the plate off the magnet). After ``seconds`` the scripted carry and
+place take over from wherever the bottle sits in the hand.
 """
 
 from __future__ import annotations
@@ -20,12 +22,7 @@ import numpy as np
 from envs.grasp_env import ACTION_LOWER, ACTION_UPPER
 from policies.grasp_policy.controller import GraspController, load_controller
 from policies.grasp_policy.flange_space import ARM_DOF
-from policies.long_horizon.program import PhaseContext
-
-MAX_JOINT_STEP = 0.04
-"""Largest change (rad) of an arm joint target in one period: the policy's flange targets go
-through IK with a posture pull, whose first solve from the dock's pose moves the redundant arm
-along its null space fast enough to tear the plate off the magnet (``pick_place.MAX_JOINT_STEP``)."""
+from policies.long_horizon.program import MAX_JOINT_STEP, PhaseContext
 
 
 @lru_cache(maxsize=2)

@@ -60,6 +60,11 @@ def require_positive(config: object, names: Sequence[str]) -> None:
             raise ProgramError(f"{type(config).__name__}: {name}: expected a positive number, got {value!r}")
 
 
+MAX_JOINT_STEP = 0.04
+"""Largest change (rad) of an arm joint target in one 20 ms control period (2 rad/s) where a
+phase tracks a motion under IK every period: faster, a solve that jumps (a branch flip near a
+singularity, the null-space slide of a posture pull) tears the plate off the magnet."""
+
 Check = Callable[[LongHorizonSim], CheckOutcome]
 Abort = Callable[[LongHorizonSim], str | None]
 
