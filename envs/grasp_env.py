@@ -55,6 +55,23 @@ class GraspObservation(TypedDict):
     ee_pose: np.ndarray
 
 
+def grasp_observation(
+    robot: SimRobot, cloud: ObjectCloud, pos: np.ndarray, quat: np.ndarray
+) -> GraspObservation:
+    """The observation of ``robot`` (with its arm) now, the object seen at ``pos`` (m) with
+    orientation ``quat`` (wxyz), base frame: its ``cloud`` there, that pose, the joints and the
+    flange pose."""
+    state = robot.read_state()
+    assert state.arm_position is not None  # a grasp scene has the arm
+    ee_pos, ee_quat = flange_pose(robot.model, robot.data)
+    return {
+        "state": np.concatenate([state.arm_position, state.position]).astype(np.float32),
+        "point_cloud": cloud.at(pos, quat),
+        "object_pose": np.concatenate([pos, quat]).astype(np.float32),
+        "ee_pose": np.concatenate([ee_pos, ee_quat]).astype(np.float32),
+    }
+
+
 class GraspEnv(gym.Env):
     """``Handroid/Grasp-v0``: the gymnasium env of the module docstring.
 
@@ -134,12 +151,5 @@ class GraspEnv(gym.Env):
         )
 
     def _observation(self) -> GraspObservation:
-        state = self.robot.read_state()
         pos, quat = self.tracker.estimate(self._steps, *object_pose(self.robot.model, self.robot.data))
-        ee_pos, ee_quat = flange_pose(self.robot.model, self.robot.data)
-        return {
-            "state": np.concatenate([state.arm_position, state.position]).astype(np.float32),
-            "point_cloud": self.cloud.at(pos, quat),
-            "object_pose": np.concatenate([pos, quat]).astype(np.float32),
-            "ee_pose": np.concatenate([ee_pos, ee_quat]).astype(np.float32),
-        }
+        return grasp_observation(self.robot, self.cloud, pos, quat)

@@ -14,8 +14,8 @@ from collections.abc import Callable
 import numpy as np
 
 from envs.flange_magnet import ElectromagneticFlange, MagnetConfig
-from envs.grasp_env import GraspObservation
-from envs.grasp_task import ObjectCloud, flange_pose
+from envs.grasp_env import GraspObservation, grasp_observation
+from envs.grasp_task import ObjectCloud
 from envs.long_horizon_scene import BOTTLE, BOTTLE_BODY, LongHorizonLayout, apply_layout
 from envs.robot import RobotState
 from envs.sim_robot import SimRobot
@@ -76,21 +76,16 @@ class LongHorizonSim(SimRobot):
             self.on_tick(state)
         return state
 
+    def bottle_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The bottle's position (m) and orientation (wxyz), base frame = world."""
+        body = self.model.body(BOTTLE_BODY).id
+        return self.data.xpos[body].copy(), self.data.xquat[body].copy()
+
     def grasp_observation(self) -> GraspObservation:
         """What the diffusion grasp policy observes now (``Handroid/Grasp-v0``'s observation,
         base frame = world): the arm's and Handroid's joints, the bottle's cloud at its pose
         (the truth here; a pose tracker's estimate on hardware), its pose and the flange's."""
-        state = self.read_state()
-        body = self.model.body(BOTTLE_BODY).id
-        pos, quat = self.data.xpos[body].copy(), self.data.xquat[body].copy()
-        ee_pos, ee_quat = flange_pose(self.model, self.data)
-        assert state.arm_position is not None  # the scene has the arm
-        return {
-            "state": np.concatenate([state.arm_position, state.position]).astype(np.float32),
-            "point_cloud": self.bottle_cloud.at(pos, quat),
-            "object_pose": np.concatenate([pos, quat]).astype(np.float32),
-            "ee_pose": np.concatenate([ee_pos, ee_quat]).astype(np.float32),
-        }
+        return grasp_observation(self, self.bottle_cloud, *self.bottle_pose())
 
     @property
     def joint_targets(self) -> np.ndarray:

@@ -6,11 +6,10 @@ task program over held-out layouts (``long-horizon``)."""
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 from pathlib import Path
 
 from envs.objects import OBJECTS
-from policies.task_cli import add_grasp_policy_argument, grasp_policy_option
+from policies.task_cli import add_grasp_policy_argument, program_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -269,19 +268,11 @@ def _eval_reorient(args: argparse.Namespace) -> int:
 def _eval_long_horizon(args: argparse.Namespace) -> int:
     from handroid_data.errors import check_output
     from policies.long_horizon.evaluate import evaluate_long_horizon, results_lines, trial_seeds
-    from policies.long_horizon.phases import ProgramConfig
     from policies.long_horizon.program import ProgramError
-    from policies.long_horizon.walking import WalkConfig
 
     trial_seeds(args.seed, args.trials)  # bad numbers fail here, before anything is written
     out = check_output(args.out, "out", folder=True, error=ProgramError)
-    grasp = grasp_policy_option(args.grasp_policy)
-    config = ProgramConfig(pick_place=replace(ProgramConfig().pick_place, grasp_policy=grasp))
-    if args.walker is not None:
-        from policies.velocity.evaluate import load_controller
-
-        load_controller(args.walker)  # a bad folder fails here, before anything runs
-        config = replace(config, walk=WalkConfig(policy=args.walker))
+    config = program_config(args)  # before anything runs
     payload = evaluate_long_horizon(args.trials, args.seed, out, args.start_at, config, args.record)
     print("\n".join(results_lines(payload)))
     print(f"wrote {out / 'results.json'}, timeline.png")

@@ -29,8 +29,12 @@ import argparse
 import json
 from dataclasses import asdict, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from handroid_data.errors import HandroidError, check_output
+
+if TYPE_CHECKING:
+    from policies.long_horizon.phases import ProgramConfig
 
 PHASE_NAMES = ("switch_detach", "navigate", "push", "dock", "pick_place")
 """The program's phases (``policies.long_horizon.phases.PHASE_NAMES``; not imported, so that
@@ -115,6 +119,24 @@ def grasp_policy_option(value: str | None) -> Path | None:
     return path
 
 
+def program_config(args: argparse.Namespace) -> ProgramConfig:
+    """The ``ProgramConfig`` of ``--walker`` and ``--grasp-policy`` (``handroid task long-horizon``,
+    ``handroid eval long-horizon``), both folders checked before anything runs."""
+    from policies.long_horizon.phases import ProgramConfig
+    from policies.long_horizon.walking import WalkConfig
+
+    config = ProgramConfig()
+    config = replace(
+        config, pick_place=replace(config.pick_place, grasp_policy=grasp_policy_option(args.grasp_policy))
+    )
+    if args.walker is not None:
+        from policies.velocity.evaluate import load_controller
+
+        load_controller(args.walker)  # a bad folder fails here
+        config = replace(config, walk=WalkConfig(policy=args.walker))
+    return config
+
+
 def _record_grasps(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise TaskCliError(f"--episodes: expected an integer >= 1, got {args.episodes}")
@@ -146,16 +168,9 @@ def _run_long_horizon(args: argparse.Namespace) -> int:
     episode = out / "episode.mcap"
     if args.record and (episode.exists() or episode.with_name(episode.name + ".part").exists()):
         raise TaskCliError(f"out: {episode}: already exists; expected a folder without an episode.mcap")
-    from policies.long_horizon.phases import ProgramConfig, run_episode
-    from policies.long_horizon.walking import WalkConfig
-    from policies.velocity.evaluate import load_controller
+    from policies.long_horizon.phases import run_episode
 
-    config = ProgramConfig(
-        pick_place=replace(ProgramConfig().pick_place, grasp_policy=grasp_policy_option(args.grasp_policy))
-    )
-    if args.walker is not None:
-        load_controller(args.walker)  # a bad folder fails here, before anything is written
-        config = replace(config, walk=WalkConfig(policy=args.walker))
+    config = program_config(args)  # before anything is written
     out.mkdir(parents=True, exist_ok=True)
     record = episode if args.record else None
     result, layout = run_episode(args.seed, record, config, args.until, args.start_at)

@@ -211,7 +211,7 @@ class PhaseContext:
         if self.sink is not None:
             log_tick(self.sink, self.sim, state)
             if self.phase.log_cloud:
-                self.sink.log_points(state.time, self.sim.grasp_observation()["point_cloud"])
+                self.sink.log_points(state.time, self.sim.bottle_cloud.at(*self.sim.bottle_pose()))
         if self.phase.abort is not None:
             reason = self.phase.abort(self.sim)
             if reason is not None:
