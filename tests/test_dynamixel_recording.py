@@ -6,6 +6,8 @@ converts to a LeRobot dataset."""
 from __future__ import annotations
 
 import threading
+import time
+from pathlib import Path
 
 import pytest
 
@@ -24,21 +26,37 @@ def _teleop(bus: FakeBusProcess, out, seconds: float = 2.0) -> int:
     )
 
 
+def _inject_once_recording(bus: FakeBusProcess, out: Path, fault: str) -> threading.Thread:
+    """Send ``fault`` to the emulator half a second after the episode's ``.mcap.part`` appears in
+    ``out``: the recorder connects to the bus before it opens the file, so the fault lands in the
+    recording however long the start takes on a loaded machine (a fixed delay did not, in CI)."""
+
+    def inject() -> None:
+        deadline = time.monotonic() + 30.0
+        while not any(out.glob("*.mcap.part")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(0.5)
+        bus.command(fault)
+
+    thread = threading.Thread(target=inject, daemon=True)
+    thread.start()
+    return thread
+
+
 def test_teleop_through_the_emulator_records_converts_and_survives_a_fault(tmp_path, capsys):
     with FakeBusProcess("hand_fixed") as bus:
         assert _teleop(bus, tmp_path / "ok") == 0
         assert "60 ticks" in capsys.readouterr().out
         assert not any(bus.status()["torque"])
-        heat = threading.Timer(1.0, bus.command, ["heat 7 100"])
-        heat.start()
+        heat = _inject_once_recording(bus, tmp_path / "fault", "heat 7 100")
         assert _teleop(bus, tmp_path / "fault", seconds=6.0) == 2
         heat.join()
         bus.command("clear")
         bus.command("temperature 7 30")
         for fault in ("silent 20", "crc 1"):  # the bus errors: held, then torque off
-            timer = threading.Timer(1.0, bus.command, [fault])
-            timer.start()
-            assert _teleop(bus, tmp_path / fault.replace(" ", "_"), seconds=6.0) == 2
+            out = tmp_path / fault.replace(" ", "_")
+            timer = _inject_once_recording(bus, out, fault)
+            assert _teleop(bus, out, seconds=6.0) == 2
             timer.join()
             bus.command("clear")
             bus.command("answer 20")
