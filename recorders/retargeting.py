@@ -29,8 +29,9 @@ onto a finger when the operator pinches.
 
 Solved per frame by Levenberg-Marquardt on the iteratively reweighted Huber cost: a step is
 taken only if it lowers the cost (else the damping grows), the limits are kept by projection,
-and the iterations stop when no variable moves more than ``tolerance``. Warm-started from the
-previous solution. The commands then pass :class:`~recorders.command_filter.CommandFilter`,
+and the iterations stop when no variable moves more than ``tolerance`` or a step lowers the
+cost by less than ``cost_tolerance`` of it. Warm-started from the previous solution. The
+commands then pass :class:`~recorders.command_filter.CommandFilter`,
 which removes the tracker's noise (see there for its latency).
 
 Why the first implementation jumped (issue 20): its targets were the operator's wrist ->
@@ -90,6 +91,9 @@ class RetargeterConfig:
         max_step: no variable moves more than this in one step (rad): the linearisation is
             good only near the current pose, and a longer step would be rejected anyway.
         tolerance: stop when no variable moved more than this in a step (rad).
+        cost_tolerance: stop after a step that lowered the cost by less than this fraction of
+            it: a flat valley, along which the joints would wander by 0.03-0.16 rad per step
+            without moving a fingertip (16 of the 38 frames of the recorded hand that took all 8).
         pinch_on, pinch_off: operator thumb-finger distance that starts / ends a pinch (m).
         pinch_distance: robot thumb-finger target distance while pinching (m).
         pinch_separation: robot distance kept between two fingers pinching the thumb (m).
@@ -107,6 +111,7 @@ class RetargeterConfig:
     iterations: int = 8
     max_step: float = 0.3
     tolerance: float = 5e-3
+    cost_tolerance: float = 1e-3
     pinch_on: float = 0.02
     pinch_off: float = 0.04
     pinch_distance: float = 0.005
@@ -233,7 +238,8 @@ class Retargeter:
     ) -> tuple[float, np.ndarray, np.ndarray]:
         """The objective at ``z``, the vector residuals (15, 3) and their norms (15,), m."""
         c = self.config
-        r = self._diff @ self.hand.forward(z) - targets
+        r = self._diff @ self.hand.forward(z)
+        r -= targets
         norm = np.sqrt(np.einsum("ij,ij->i", r, r))
         clipped = np.minimum(norm, c.huber_delta)
         huber = clipped * (norm - 0.5 * clipped)  # n^2 / 2 below delta, delta (n - delta / 2) above
@@ -257,12 +263,12 @@ class Retargeter:
             grad = wj.T @ r.reshape(-1) + c.regularization * (z - z_prev)
             while True:
                 self._bounded_step(z, hess, grad, mu)
-                longest = float(np.max(np.abs(self._step)))
+                longest = float(np.abs(self._step).max())
                 if longest > c.max_step:  # a trust region: the model is only good near z
                     self._step *= c.max_step / longest
-                z_new = np.clip(z - self._step, hand.lower, hand.upper)
+                z_new = np.minimum(np.maximum(z - self._step, hand.lower), hand.upper)
                 step = z - z_new
-                moved = float(np.max(np.abs(step)))
+                moved = float(np.abs(step).max())
                 if moved < c.tolerance:  # converged: a step this small cannot matter
                     return z, norm, steps
                 cost_new, r_new, norm_new = self._cost(z_new, z_prev, targets, weights)
@@ -273,18 +279,21 @@ class Retargeter:
             # Nielsen's damping update from the gain ratio (actual / predicted decrease).
             gain = (cost - cost_new) / predicted
             mu, grow = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3), 1e-9), 2.0
+            stalled = cost - cost_new < c.cost_tolerance * cost
             z, cost, r, norm, at_z, steps = z_new, cost_new, r_new, norm_new, True, steps + 1
+            if stalled:
+                break
         return z, norm, steps
 
     def _damped_step(
         self, hess: np.ndarray, grad: np.ndarray, mu: float, held: np.ndarray, fixed: np.ndarray | None
     ) -> None:
         """``self._step`` = (hess + mu I)^-1 grad over the free variables; the ``held`` ones'
-        (indices) steps are ``fixed`` (zero where ``None``)."""
+        (a mask) steps are ``fixed`` (zero where ``None``)."""
         chol = self._chol
         np.copyto(chol, hess)
         chol.flat[:: len(grad) + 1] += mu
-        if len(held):
+        if held.any():
             grad = grad - chol[:, held] @ fixed[held] if fixed is not None else grad.copy()
             grad[held] = 0.0
             chol[held, :] = 0.0
@@ -301,17 +310,17 @@ class Retargeter:
         (clipping it after a full step would spoil theirs: a fingertip overshot by the joints
         beside the clipped one)."""
         room_down, room_up = z - self.hand.lower, z - self.hand.upper  # the step must lie in [up, down]
-        held = np.flatnonzero(((room_down <= 0.0) & (grad > 0.0)) | ((room_up >= 0.0) & (grad < 0.0)))
+        held = ((room_down <= 0.0) & (grad > 0.0)) | ((room_up >= 0.0) & (grad < 0.0))
         fixed = None
         for _ in range(4):
             self._damped_step(hess, grad, mu, held, fixed)
             step = self._step
             down, up = step > room_down, step < room_up  # held ones sit exactly on their limits
-            crossing = np.flatnonzero(down | up)
-            if not len(crossing):
+            crossing = down | up
+            if not crossing.any():
                 return
             fixed = np.where(down, room_down, np.where(up, room_up, 0.0 if fixed is None else fixed))
-            held = np.union1d(held, crossing)
+            held |= crossing
 
     def __call__(self, frame: OperatorFrame) -> RetargetResult:
         """Retarget one (valid) frame; warm-starts from, and regularises toward, the last one."""
