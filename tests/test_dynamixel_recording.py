@@ -48,10 +48,11 @@ def test_teleop_through_the_emulator_records_converts_and_survives_a_fault(tmp_p
         assert _teleop(bus, tmp_path / "ok") == 0
         assert "60 ticks" in capsys.readouterr().out
         assert not any(bus.status()["torque"])
-        heat = _inject_once_recording(bus, tmp_path / "fault", "heat 7 100")
+        # 67 degC: past the recorder's 65 degC limit, short of the firmware's own 70 degC shutdown
+        # (heating at a rate overshot it on a loaded machine before the test could clear it)
+        heat = _inject_once_recording(bus, tmp_path / "fault", "temperature 7 67")
         assert _teleop(bus, tmp_path / "fault", seconds=6.0) == 2
         heat.join()
-        bus.command("clear")
         bus.command("temperature 7 30")
         for fault in ("silent 20", "crc 1"):  # the bus errors: held, then torque off
             out = tmp_path / fault.replace(" ", "_")
