@@ -6,7 +6,9 @@
 * command smoothness, both implementations: per-joint change per tick (p95, p99, max) for an
   open hand held still with 1.5 mm keypoint noise (seed 0) and for the recording; the
   commands as sent (the teleop loop's servo speed limit) for this implementation;
-* a closing step of the hand (open -> fist): ticks until half of the final flexion;
+* a closing step of the hand (open -> fist): ticks until half of the final flexion, also with
+  the commands capped at 0.1 rad per tick (the recording's p99 goal, which the step goal's
+  100 ms = 3 ticks then cannot meet);
 * the residual per group (robot scale, mm), and whether each held pinch of the recording is a
   pinch on the robot (thumb tip within 2 cm of the finger);
 * loop capacity: ticks per second of the unthrottled teleop loop (sim backend, hand_on_arm,
@@ -96,14 +98,17 @@ def step_frames(noise: float = 0.0015, seed: int = 1) -> list[OperatorFrame]:
     ]
 
 
-def stream(rt, frames: list[OperatorFrame], limit: bool) -> tuple[np.ndarray, list]:
-    """Commands (T, 27) for frames streamed in order (``limit``: through the loop's speed limit)."""
+def stream(
+    rt, frames: list[OperatorFrame], limit: bool, limits: np.ndarray = LIMITS
+) -> tuple[np.ndarray, list]:
+    """Commands (T, 27) for frames streamed in order (``limit``: through the loop's speed limit,
+    ``limits`` rad/s per joint: the servos')."""
     out, results, previous = [], [], None
     for frame in frames:
         result = rt(frame)
         q = result.targets
         if limit and previous is not None:
-            q = speed_limited(previous, q, LIMITS, 1.0 / RATE)
+            q = speed_limited(previous, q, limits, 1.0 / RATE)
         out.append(q)
         results.append(result)
         previous = q
@@ -263,7 +268,8 @@ def report(result: dict) -> str:
     )
     lines.append(
         f"held pinches: thumb tip within {p['max_distance_m'] * 1000:.1f} mm over {p['held_frames']} frames; "
-        f"closing step: half in {result['closing_step_ticks_to_half']} ticks"
+        f"closing step: half in {result['closing_step_ticks_to_half']} ticks "
+        f"({result['closing_step_ticks_to_half_at_0p1_rad_per_tick']} at 0.1 rad per tick)"
     )
     lines.append(
         f"loop {result['loop_ticks_per_s']:.0f} ticks/s, "
@@ -296,6 +302,10 @@ def main() -> None:
         "still_hand": {"sent": smoothness(stream(Retargeter(), still, limit=True)[0], skip=30)},
         "recording": {"sent": smoothness(sent), "retargeter_output": smoothness(raw)},
         "closing_step_ticks_to_half": half_step_ticks(stream(Retargeter(), step_frames(), limit=True)[0]),
+        # the goals' conflict: commands capped at the recording's p99 goal (0.1 rad per tick)
+        "closing_step_ticks_to_half_at_0p1_rad_per_tick": half_step_ticks(
+            stream(Retargeter(), step_frames(), limit=True, limits=np.full_like(LIMITS, 0.1 * RATE))[0]
+        ),
         "residual_mm_mean": mean_residuals(results),
         "pinches": pinches(rt, sent, results),
     }

@@ -74,6 +74,10 @@ _GROUPS = {
 }
 
 
+_PIN = 1e8
+"""Curvature of the spring holding a variable on its limit, relative to the largest curvature."""
+
+
 class RetargetingConfigError(HandroidError):
     """A :class:`RetargeterConfig` field is out of its range."""
 
@@ -88,8 +92,14 @@ class RetargeterConfig:
         regularization: lambda (m^2 / rad^2), the pull toward the previous solution.
         damping: initial Levenberg-Marquardt damping (m^2 / rad^2).
         iterations: at most this many accepted steps per frame.
-        max_step: no variable moves more than this in one step (rad): the linearisation is
-            good only near the current pose, and a longer step would be rejected anyway.
+        max_step: no variable moves more than this in a frame's first step (rad): the
+            linearisation is good only near the current pose.
+        grow_gain, max_radius: a step cut to that length whose cost decrease was at least
+            ``grow_gain`` of the predicted one doubles the length allowed, up to ``max_radius``
+            (rad): a finger crossing the hand to the thumb (up to 2 rad in a frame of the
+            recorded hand) needs fewer steps. With 6 iterations, the recorded hand's pinches
+            are held within 17 mm (mean residual 18 mm); without the growth, 29 mm (27 mm),
+            and 8 iterations were needed for the same.
         tolerance: stop when no variable moved more than this in a step (rad).
         cost_tolerance: stop after a step that lowered the cost by less than this fraction of
             it: a flat valley, along which the joints would wander by 0.03-0.16 rad per step
@@ -108,10 +118,12 @@ class RetargeterConfig:
     huber_delta: float = 0.02
     regularization: float = 2e-4
     damping: float = 1e-5
-    iterations: int = 8
+    iterations: int = 6
     max_step: float = 0.3
     tolerance: float = 5e-3
     cost_tolerance: float = 1e-3
+    grow_gain: float = 0.75
+    max_radius: float = 1.2
     pinch_on: float = 0.02
     pinch_off: float = 0.04
     pinch_distance: float = 0.005
@@ -187,6 +199,7 @@ class Retargeter:
             self._group_mean[g, ks] = 1.0 / len(ks)
         self._regularization = c.regularization * np.eye(n)
         self._chol = np.zeros((n, n))
+        self._diagonal = np.arange(n) * (n + 1)  # of the flattened (n, n)
         self._step = np.zeros(n)
         self._filter = None if c.filter is None else CommandFilter(c.filter, self.hand.active_names)
         self.reset()
@@ -252,7 +265,7 @@ class Retargeter:
         z_prev = self.z
         z = z_prev.copy()
         cost, r, norm = self._cost(z, z_prev, targets, weights)
-        at_z, mu, grow, steps = True, c.damping, 2.0, 0
+        at_z, mu, grow, steps, radius = True, c.damping, 2.0, 0, c.max_step
         while steps < c.iterations:
             if not at_z:  # a rejected trial left the kinematics elsewhere
                 hand.forward(z)
@@ -264,8 +277,8 @@ class Retargeter:
             while True:
                 self._bounded_step(z, hess, grad, mu)
                 longest = float(np.abs(self._step).max())
-                if longest > c.max_step:  # a trust region: the model is only good near z
-                    self._step *= c.max_step / longest
+                if longest > radius:  # a trust region: the model is only good near z
+                    self._step *= radius / longest
                 z_new = np.minimum(np.maximum(z - self._step, hand.lower), hand.upper)
                 step = z - z_new
                 moved = float(np.abs(step).max())
@@ -279,6 +292,8 @@ class Retargeter:
             # Nielsen's damping update from the gain ratio (actual / predicted decrease).
             gain = (cost - cost_new) / predicted
             mu, grow = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3), 1e-9), 2.0
+            if longest > radius and gain > c.grow_gain:
+                radius = min(radius * 2.0, c.max_radius)
             stalled = cost - cost_new < c.cost_tolerance * cost
             z, cost, r, norm, at_z, steps = z_new, cost_new, r_new, norm_new, True, steps + 1
             if stalled:
@@ -289,20 +304,25 @@ class Retargeter:
         self, hess: np.ndarray, grad: np.ndarray, mu: float, held: np.ndarray, fixed: np.ndarray | None
     ) -> None:
         """``self._step`` = (hess + mu I)^-1 grad over the free variables; the ``held`` ones'
-        (a mask) steps are ``fixed`` (zero where ``None``)."""
+        (a mask) steps are ``fixed`` (zero where ``None``). A stiff spring on each held variable
+        (``_PIN`` times the largest curvature) keeps the system whole, so that nearly every
+        step, which has an open finger on its hyperextension limit, is one factorisation
+        without a reduced copy; the free variables' steps are exact to ~1e-8 of their size."""
         chol = self._chol
         np.copyto(chol, hess)
-        chol.flat[:: len(grad) + 1] += mu
-        if held.any():
-            grad = grad - chol[:, held] @ fixed[held] if fixed is not None else grad.copy()
-            grad[held] = 0.0
-            chol[held, :] = 0.0
-            chol[:, held] = 0.0
-            chol[held, held] = 1.0
+        pin = _PIN * float(hess.max())
+        diagonal = chol.reshape(-1)[self._diagonal]
+        chol.reshape(-1)[self._diagonal] = diagonal + mu + pin * held
+        if fixed is not None:
+            grad = np.where(held, (diagonal + mu + pin) * fixed, grad)
+        elif held.any():
+            grad = np.where(held, 0.0, grad)
         mujoco.mju_cholFactor(chol, 0.0)
         mujoco.mju_cholSolve(self._step, chol, grad)
         if fixed is not None:
-            self._step[held] = fixed[held]
+            np.copyto(self._step, fixed, where=held)
+        else:
+            self._step[held] = 0.0
 
     def _bounded_step(self, z: np.ndarray, hess: np.ndarray, grad: np.ndarray, mu: float) -> None:
         """The damped step (subtracted from ``z``) with an active set: a variable that the step
