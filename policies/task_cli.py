@@ -73,7 +73,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--walker",
         type=Path,
         default=None,
-        help="velocity policy or student folder to walk with (default: assets/policies/velocity)",
+        help="velocity policy or student folder to walk with (default: assets/policies/velocity_walker)",
     )
     add_grasp_policy_argument(long)
     long.set_defaults(run=_run_long_horizon)

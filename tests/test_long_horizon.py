@@ -476,7 +476,7 @@ def test_cli_runs_the_program_on_a_seed_and_writes_its_results(tmp_path, capsys)
     results = json.loads((out / "results.json").read_text())
     assert results["seed"] == 3 and results["failed_phase"] is None and results["until"] == "switch_detach"
     assert results["layout"]["box_xy"] == list(LongHorizonLayout.from_seed(3).box_xy)
-    assert results["walker"].endswith("assets/policies/velocity")
+    assert results["walker"].endswith("assets/policies/velocity_walker")
     reader = EpisodeReader(out / "episode.mcap")
     assert reader.metadata["seed"] == 3 and reader.events()[-1]["reason"] == results["reason"]
     assert main(argv) == 2  # no overwrite

@@ -38,8 +38,11 @@ from policies.long_horizon.program import PhaseContext, ProgramError, require_po
 if TYPE_CHECKING:
     from policies.velocity.evaluate import Controller
 
-SHIPPED_VELOCITY_POLICY = Path(__file__).resolve().parents[2] / "assets" / "policies" / "velocity"
-"""The shipped velocity teacher (``handroid train velocity``), the default walker."""
+WALKER_POLICY = Path(__file__).resolve().parents[2] / "assets" / "policies" / "velocity_walker"
+"""The default walker: the velocity teacher at iteration 2,999 (``handroid train velocity``; the
+shipped teacher until session 14), with which the walk, the push and the dock were tuned and
+measured. The later teacher in ``assets/policies/velocity`` (sideways steps) has not been
+validated in this scene; ``--walker`` takes it."""
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,7 @@ class WalkConfig:
             ahead of it).
     """
 
-    policy: Path = SHIPPED_VELOCITY_POLICY
+    policy: Path = WALKER_POLICY
     speed: float = 0.2
     gain: float = 2.0
     vx: tuple[float, float] = (-0.1, 0.25)
