@@ -31,8 +31,8 @@ Solved per frame by Levenberg-Marquardt on the iteratively reweighted Huber cost
 taken only if it lowers the cost (else the damping grows), the limits are kept by projection,
 and the iterations stop when no variable moves more than ``tolerance`` or a step lowers the
 cost by less than ``cost_tolerance`` of it. Warm-started from the previous solution. The
-commands then pass :class:`~recorders.command_filter.CommandFilter`,
-which removes the tracker's noise (see there for its latency).
+commands then pass :class:`~recorders.command_filter.CommandFilter`, which removes the
+tracker's noise (see there for its latency).
 
 Why the first implementation jumped (issue 20): its targets were the operator's wrist ->
 fingertip vectors times one scale, 3-12 cm out of the robot's reach (see ``digit_mapping``), so
@@ -103,7 +103,8 @@ class RetargeterConfig:
         tolerance: stop when no variable moved more than this in a step (rad).
         cost_tolerance: stop after a step that lowered the cost by less than this fraction of
             it: a flat valley, along which the joints would wander by 0.03-0.16 rad per step
-            without moving a fingertip (16 of the 38 frames of the recorded hand that took all 8).
+            without moving a fingertip (with 8 iterations, 16 of the recorded hand's 38 frames
+            that took all 8).
         pinch_on, pinch_off: operator thumb-finger distance that starts / ends a pinch (m).
         pinch_distance: robot thumb-finger target distance while pinching (m).
         pinch_separation: robot distance kept between two fingers pinching the thumb (m).
