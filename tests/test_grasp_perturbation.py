@@ -76,9 +76,10 @@ def test_bad_fields_and_scale_ranges_are_named():
 
 
 def test_none_is_todays_trial():
-    # The scripted trial's outcome before perturbations existed (same seeds -> same lift, bit for bit).
+    # The scripted trial's outcome without perturbations (same seeds -> same lift, bit for bit;
+    # the value moves when the scripted operator or the retargeter does: session 14's solver).
     result = record_trial("apple", "eval", 0, 0, None, GraspPerturbation())
-    assert result.success and result.max_lift == 0.18717799052109013
+    assert result.success and result.max_lift == 0.18710066921236077
     # The env: the shared compiled model, a plain robot, the true pose and cloud observed.
     env = GraspEnv(objects=["cocoa_box"], perturbation=parse_perturbation("none"))
     obs, _ = env.reset(options={"object": "cocoa_box", "trial": 3, "seed": 0})
