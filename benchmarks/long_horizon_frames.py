@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 
 from envs.long_horizon_scene import LongHorizonLayout  # noqa: E402
 from envs.long_horizon_sim import LongHorizonSim  # noqa: E402
+from handroid_data.episode_sink import EpisodeSink  # noqa: E402
 from policies.long_horizon.phases import long_horizon_phases  # noqa: E402
 from policies.long_horizon.program import run_program  # noqa: E402
 
@@ -37,8 +38,9 @@ MID_PHASE = {"push": 15.0, "dock": 8.0}
 """Extra frames: seconds after these phases start."""
 
 
-class FrameSink:
-    """An episode sink that records nothing but renders a frame at the events that matter."""
+class FrameSink(EpisodeSink):
+    """An episode sink that records nothing (the protocol's methods do nothing) but renders a
+    frame at the events that matter."""
 
     def __init__(self, sim: LongHorizonSim, renderer: mujoco.Renderer, camera: mujoco.MjvCamera) -> None:
         self.sim, self.renderer, self.camera = sim, renderer, camera
@@ -64,11 +66,6 @@ class FrameSink:
             key = f"{phase} +{after:g} s"
             if start is not None and t >= start + after and all(label != key for _, label, _ in self.frames):
                 self.grab(key)
-
-    def __getattr__(self, name: str):
-        if name.startswith("log_"):
-            return lambda *args, **kwargs: None
-        raise AttributeError(name)
 
 
 def main() -> None:

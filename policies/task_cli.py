@@ -10,11 +10,11 @@ layout, every phase's outcome, the run's reason); ``--record`` also writes the e
 ``DIR/episode.mcap``; ``--start-at PHASE`` starts at that phase from its nominal start state
 built from the layout (``policies/long_horizon/start_states.py``: a measurement of the phases
 from there, not of the whole sequence); ``--until PHASE`` stops after that phase; ``--walker``
-names the velocity policy (or distilled student) the humanoid walks with (default: the shipped
-teacher); ``--grasp-policy`` the diffusion grasp policy of ``pick_place`` (default: the shipped
-``assets/policies/grasp_long_horizon``; ``scripted``: the scripted side grasp). Prints one
-line per phase and a summary. Exit status 0 when every phase run succeeded, 1 when a phase
-failed, 2 on bad input.
+names the velocity policy (or distilled student) the humanoid walks with (default:
+``assets/policies/velocity_walker``); ``--grasp-policy`` the diffusion grasp policy of
+``pick_place`` (default: the shipped ``assets/policies/grasp_long_horizon``; ``scripted``: the
+scripted side grasp). Prints one line per phase and a summary. Exit status 0 when every phase
+run succeeded, 1 when a phase failed, 2 on bad input.
 
 ``long-horizon-grasps`` records the ``pick_place`` phase's scripted bottle grasp on the layouts
 of seeds S, S+1, ... (default 1000: disjoint from every evaluation set) as MCAP episodes
@@ -108,13 +108,14 @@ def grasp_policy_option(value: str | None) -> Path | None:
     is not a grasp policy."""
     if value == "scripted":
         return None
+    from policies.grasp_policy.model import CONFIG_FILE, WEIGHTS_FILE
     from policies.long_horizon.pick_place import SHIPPED_GRASP_POLICY
 
     path = SHIPPED_GRASP_POLICY if value is None else Path(value)
-    if not (path / "config.json").is_file() or not (path / "model.safetensors").is_file():
+    if not (path / CONFIG_FILE).is_file() or not (path / WEIGHTS_FILE).is_file():
         raise TaskCliError(
             f"--grasp-policy: {path}: expected 'scripted' or a grasp policy folder "
-            "(handroid train grasp --out: config.json and model.safetensors)"
+            f"(handroid train grasp --out: {CONFIG_FILE} and {WEIGHTS_FILE})"
         )
     return path
 
@@ -123,12 +124,11 @@ def program_config(args: argparse.Namespace) -> ProgramConfig:
     """The ``ProgramConfig`` of ``--walker`` and ``--grasp-policy`` (``handroid task long-horizon``,
     ``handroid eval long-horizon``), both folders checked before anything runs."""
     from policies.long_horizon.phases import ProgramConfig
+    from policies.long_horizon.pick_place import PickPlaceConfig
     from policies.long_horizon.walking import WalkConfig
 
-    config = ProgramConfig()
-    config = replace(
-        config, pick_place=replace(config.pick_place, grasp_policy=grasp_policy_option(args.grasp_policy))
-    )
+    grasp = PickPlaceConfig(grasp_policy=grasp_policy_option(args.grasp_policy))
+    config = ProgramConfig(pick_place=grasp)
     if args.walker is not None:
         from policies.velocity.evaluate import load_controller
 

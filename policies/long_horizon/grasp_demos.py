@@ -5,8 +5,9 @@ One demonstration: the layout of a seed, the ``pick_place`` phase's nominal star
 hand on the flange, the bottle where the layout puts it), the phase's scripted grasp (its steps
 1-4: clear the floor, pre-grasp, advance, close, lift;
 :func:`~policies.long_horizon.pick_place.scripted_grasp`) run as a one-phase program whose check
-is :func:`check_grasped`, recorded through the ordinary episode writer (source ``synthetic``:
-scripted, object ``bottle``): every control period's joint states and targets, the arm's, the
+is :func:`~policies.long_horizon.pick_place.check_grasped` (the phase's own check after the
+lift), recorded through the ordinary episode writer (source ``synthetic``: scripted, object
+``bottle``): every control period's joint states and targets, the arm's, the
 IMUs, the flange and bottle poses and the bottle's 512-point cloud
 (``/points``, base frame, from :meth:`~envs.long_horizon_sim.LongHorizonSim.grasp_observation`),
 and the success label. The episodes convert (``handroid convert``'s converter, 50 fps) into the
@@ -20,24 +21,22 @@ from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-from envs.long_horizon_scene import BOTTLE_BODY, LongHorizonLayout
+from envs.long_horizon_scene import LongHorizonLayout
 from envs.long_horizon_sim import LongHorizonSim
-from envs.long_horizon_task import CheckOutcome, body_pose
 from handroid_data.convert import ConversionReport, convert
 from handroid_data.episode_writer import EpisodeMetadata, EpisodeWriter
-from policies.long_horizon.pick_place import SCRIPTED_GRASP_STEPS, PickPlaceConfig, scripted_grasp
+from policies.long_horizon.pick_place import (
+    SCRIPTED_GRASP_STEPS,
+    PickPlaceConfig,
+    check_grasped,
+    scripted_grasp,
+)
 from policies.long_horizon.program import Phase, run_program
 from policies.long_horizon.start_states import nominal_start
 
 GRASP_TASK = "grasp the bottle with the re-docked hand and lift it"
 """The demonstrations' task text."""
 REPO_ID = "local/handroid_long_horizon_grasp"
-
-
-def check_grasped(sim: LongHorizonSim, lift: float = PickPlaceConfig().lift) -> CheckOutcome:
-    """The bottle's base at least half the grasp's ``lift`` (m) above the floor."""
-    z = float(body_pose(sim, BOTTLE_BODY)[0][2])
-    return CheckOutcome(z >= lift / 2, f"bottle base at {z:.3f} m (>= {lift / 2:g})")
 
 
 def grasp_phase(config: PickPlaceConfig) -> Phase:

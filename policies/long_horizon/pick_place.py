@@ -43,7 +43,8 @@ from envs.arm_ik import ArmIK
 from envs.grasp_task import power_grasp
 from envs.handroid_body import TORSO
 from envs.long_horizon_scene import BOTTLE, BOTTLE_BODY, BOX, BOX_BODY
-from envs.long_horizon_task import body_pose
+from envs.long_horizon_sim import LongHorizonSim
+from envs.long_horizon_task import CheckOutcome, body_pose
 from envs.scenes import MOUNT_MAT, MOUNT_POS, TORSO_HALF
 from handroid_data.arm_spec import ARM_HOME
 from policies.long_horizon.policy_grasp import policy_grasp
@@ -314,6 +315,12 @@ def scripted_grasp(ctx: PhaseContext, config: PickPlaceConfig) -> None:
     move_flange(ctx, ik, flange_for_torso(grasp_pos + [0.0, 0.0, config.lift], rot), config.lift_s)
 
 
+def check_grasped(sim: LongHorizonSim, lift: float = PickPlaceConfig().lift) -> CheckOutcome:
+    """The bottle's base at least half the grasp's ``lift`` (m) above the floor: in the hand."""
+    z = float(body_pose(sim, BOTTLE_BODY)[0][2])
+    return CheckOutcome(z >= lift / 2, f"bottle base at {z:.3f} m (>= {lift / 2:g})")
+
+
 def run_pick_place(ctx: PhaseContext, config: PickPlaceConfig) -> None:
     """Phase 5's action (module docstring): grasp the bottle (:func:`scripted_grasp`, or the
     diffusion grasp policy of ``config.grasp_policy``), check it is in the hand, carry it over
@@ -325,9 +332,10 @@ def run_pick_place(ctx: PhaseContext, config: PickPlaceConfig) -> None:
         policy_grasp(ctx, config.grasp_policy, config.policy_grasp_s)
     sim, ik, far = ctx.sim, ArmIK(posture_cost=0.0), ArmIK()
     opened = power_grasp_pose(config, 0.0)
+    grasped = check_grasped(sim, config.lift)
+    if not grasped.passed:
+        ctx.fail(f"the bottle is not in the hand after the lift: {grasped.detail}")
     bottle, _ = body_pose(sim, BOTTLE_BODY)
-    if bottle[2] < config.lift / 2:
-        ctx.fail(f"the bottle is not in the hand after the lift: its base at {bottle[2]:.3f} m")
     torso, torso_rot = body_pose(sim, TORSO)
     in_hand = torso_rot.T @ (bottle - torso)  # bottle base (body origin) in the torso frame
     box, box_rot = body_pose(sim, BOX_BODY)
