@@ -141,6 +141,8 @@ class VelocityEnv(HumanoidVecEnv):
             "yaw_rate": np.abs(s["yaw_rate"] - self.command[:, 2]),
         }
         failed = {"tilt": tilt(s["gravity"]) > np.radians(self.task.max_tilt_deg)}
+        if self.task.rewards.termination:
+            terms["termination"] = self.task.rewards.termination / self.dt * failed["tilt"]
         time_out = (self.episode_length_buf.numpy() + 1) >= self.max_episode_length
         return terms, figures, failed, time_out
 

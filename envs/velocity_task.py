@@ -79,6 +79,8 @@ class VelocityRewards:
     ``swing_height_track`` (weight, sigma m; with a gait clock): per foot the clock swings,
     ``exp(-(h - swing_height sin(pi p))^2 / sigma^2)`` of its height ``h`` above standing at
     swing progress ``p``, summed over the feet.
+    ``termination``: added once to the reward of the step in which an episode ends in a fall
+    (the tilt termination), not scaled by the control period; 0: none (the paper lists none).
     """
 
     lin_vel: tuple[float, float] = (2.0, 0.16)
@@ -99,6 +101,7 @@ class VelocityRewards:
     soft_limit: float = 0.95
     gait_contact: float = 1.0
     swing_height_track: tuple[float, float] = (2.0, 0.01)
+    termination: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -209,3 +209,20 @@ def test_env_contract_tilt_termination_and_time_out() -> None:
     _, _, done, extras = env.step(torch.zeros(3, 9))
     assert bool(done[0]) and not bool(extras["time_outs"][0])
     assert env.pop_statistics()["fall_rate"] > 0.0
+
+
+def test_termination_penalty_is_paid_once_by_the_robot_that_falls() -> None:
+    cfg = VelocityConfig(randomization=Randomization.none())
+    penalised = replace(cfg, rewards=replace(cfg.rewards, termination=-10.0))
+    rewards = []
+    for task in (cfg, penalised):
+        env = VelocityEnv(3, task, seed=1, nthread=1)
+        env.step(torch.zeros(3, 9))
+        env.sim.qpos[0, env.sim.root_qadr + 3 : env.sim.root_qadr + 7] = quat_from_axis_angle(
+            np.array([1.0, 0.0, 0.0]), math.radians(80.0)
+        )
+        env.sim.batch.forward(None)
+        _, reward, done, _ = env.step(torch.zeros(3, 9))
+        assert done.tolist() == [True, False, False]
+        rewards.append(reward.numpy().astype(float))
+    np.testing.assert_allclose(rewards[1] - rewards[0], [-10.0, 0.0, 0.0], atol=1e-5)
