@@ -122,7 +122,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     v.add_argument("--envs", type=int, default=256, help="simulated robots stepped together")
     v.add_argument(
-        "--iterations", type=int, default=3000, help="PPO iterations (24 steps of every robot each)"
+        "--iterations",
+        type=int,
+        default=None,
+        help="PPO iterations (24 steps of every robot each; default 3000)",
     )
     v.add_argument(
         "--no-actor-imu",
@@ -134,6 +137,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         help='JSON overriding task fields, e.g. {"gait_period": null} (no gait clock: the paper\'s actor)',
+    )
+    v.add_argument(
+        "--curriculum",
+        type=Path,
+        default=None,
+        help="JSON of stages, each training until an iteration with its task changes "
+        "(policies/rl_curriculum.py; instead of --iterations and --task-config)",
     )
     v.add_argument("--resume", action="store_true", help="continue from OUT/checkpoints/last.pt")
     v.add_argument("--seed", type=int, default=0)
@@ -323,16 +333,42 @@ def _train_velocity(args: argparse.Namespace) -> int:
     from policies.rl_training import TrainSettings, task_overrides
     from policies.velocity.training import saved_task, train
 
+    def new_task() -> VelocityConfig:
+        return VelocityConfig(actor_imu=not args.no_actor_imu)
+
+    def run(out: Path, settings: TrainSettings, resume: bool):
+        return train(out, settings, resume=resume, progress=not args.no_progress)
+
+    if args.curriculum is not None:
+        return _train_curriculum(args, new_task, saved_task, run)
+    args.iterations = 3000 if args.iterations is None else args.iterations
     _check_sizes(args)
     if args.resume and (args.out / "config.json").is_file():
         task = saved_task(args.out)
     else:
-        task = VelocityConfig(actor_imu=not args.no_actor_imu)
+        task = new_task()
     if args.task_config is not None:
         task = task_overrides(args.task_config, task)
     settings = TrainSettings(num_envs=args.envs, iterations=args.iterations, seed=args.seed, task=task)
-    summary = train(args.out, settings, resume=args.resume, progress=not args.no_progress)
-    print(summary.line())
+    print(run(args.out, settings, args.resume).line())
+    return 0
+
+
+def _train_curriculum(args: argparse.Namespace, new_task, saved_task, run) -> int:
+    """``--curriculum``: train ``args.out`` through the file's stages."""
+    from handroid_data.errors import HandroidError
+    from policies.rl_curriculum import read_curriculum, run_curriculum
+    from policies.rl_training import TrainSettings
+
+    for flag, value in (("--iterations", args.iterations), ("--task-config", args.task_config)):
+        if value is not None:
+            raise HandroidError(f"{flag}: the curriculum's stages set it; pass one or the other")
+    if args.envs < 1:
+        raise HandroidError(f"--envs: expected an integer >= 1, got {args.envs}")
+    stages = read_curriculum(args.curriculum)
+    settings = TrainSettings(num_envs=args.envs, iterations=stages[-1].until, seed=args.seed)
+    summary = run_curriculum(args.out, stages, settings, new_task, saved_task, run, args.resume)
+    print(summary.line() if summary else f"{args.out}: every stage of {args.curriculum} is trained already")
     return 0
 
 
