@@ -1,7 +1,8 @@
 """The velocity issue's goals, measured for a teacher and its students on ``SimRobot``.
 
 For each ``NAME=DIR`` policy folder (a velocity policy or a distilled student), with the
-training's randomised physics and pushes, seeds ``SeedSequence([7919002, seed, c, i])``
+issue's randomised physics and pushes (``Randomization()``'s ranges, the same for every policy,
+whatever it was trained with), seeds ``SeedSequence([7919002, seed, c, i])``
 (disjoint from training and from the distillation rollouts):
 
 * ``goal``: vx = 0.2 m/s for ``--goal-episodes`` episodes of ``--goal-seconds`` (the issue: error
@@ -33,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from envs.randomization import Randomization
 from policies.velocity.evaluate import evaluate_velocity
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -109,9 +111,9 @@ def main() -> None:
         name, _, folder = spec.partition("=")
         started = time.perf_counter()
         goal = evaluate_velocity(Path(folder), [GOAL], args.goal_episodes, args.goal_seconds, args.seed,
-                                 args.out / name / "goal", pushes=True)  # fmt: skip
+                                 args.out / name / "goal", Randomization(), pushes=True)  # fmt: skip
         grid = evaluate_velocity(Path(folder), GRID, args.grid_episodes, args.grid_seconds, args.seed,
-                                 args.out / name / "grid", pushes=True)  # fmt: skip
+                                 args.out / name / "grid", Randomization(), pushes=True)  # fmt: skip
         entry = {"folder": folder, **summarise(goal, grid), "grid_rows": grid["commands"]}
         entry["eval_wall_seconds"] = round(time.perf_counter() - started, 1)
         summary["policies"][name] = entry
