@@ -5,7 +5,12 @@ cube reorientation teacher (``reorient``) and a student distilled from a teacher
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from policies.rl_training import TrainSettings, TrainSummary
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -336,7 +341,7 @@ def _train_velocity(args: argparse.Namespace) -> int:
     def new_task() -> VelocityConfig:
         return VelocityConfig(actor_imu=not args.no_actor_imu)
 
-    def run(out: Path, settings: TrainSettings, resume: bool):
+    def run(out: Path, settings: TrainSettings, resume: bool) -> TrainSummary:
         return train(out, settings, resume=resume, progress=not args.no_progress)
 
     if args.curriculum is not None:
@@ -354,8 +359,14 @@ def _train_velocity(args: argparse.Namespace) -> int:
     return 0
 
 
-def _train_curriculum(args: argparse.Namespace, new_task, saved_task, run) -> int:
-    """``--curriculum``: train ``args.out`` through the file's stages."""
+def _train_curriculum(
+    args: argparse.Namespace,
+    new_task: Callable[[], Any],
+    saved_task: Callable[[Path], Any],
+    run: Callable[[Path, TrainSettings, bool], TrainSummary],
+) -> int:
+    """``--curriculum``: train ``args.out`` through the file's stages (``new_task``: a new run's
+    task; ``saved_task``: a run folder's; ``run``: trains one stage)."""
     from handroid_data.errors import HandroidError
     from policies.rl_curriculum import read_curriculum, run_curriculum
     from policies.rl_training import TrainSettings
