@@ -77,4 +77,4 @@ def test_a_bad_curriculum_file_is_named_with_its_field(tmp_path, payload, messag
 def test_the_shipped_teachers_curriculum_reads() -> None:
     path = Path(__file__).resolve().parents[1] / "assets" / "tasks" / "velocity_curriculum.json"
     stages = read_curriculum(path)
-    assert [s.until for s in stages][:4] == [900, 1900, 3000, 4000]
+    assert [s.until for s in stages] == [900, 1900, 3000, 4000, 5000, 6000, 7000]
