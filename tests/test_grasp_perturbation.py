@@ -76,10 +76,12 @@ def test_bad_fields_and_scale_ranges_are_named():
 
 
 def test_none_is_todays_trial():
-    # The scripted trial's outcome without perturbations (same seeds -> same lift, bit for bit;
-    # the value moves when the scripted operator or the retargeter does: session 14's solver).
+    # The scripted trial's outcome without perturbations (same seeds -> same lift; the value moves
+    # when the scripted operator or the retargeter does: session 14's solver). Within 1 um, not
+    # bit for bit: across machines and installs the last digits move (0.18710070 with mujoco 4.2.0
+    # on session 15's machine).
     result = record_trial("apple", "eval", 0, 0, None, GraspPerturbation())
-    assert result.success and result.max_lift == 0.18710066921236077
+    assert result.success and result.max_lift == pytest.approx(0.18710066921236077, abs=1e-6)
     # The env: the shared compiled model, a plain robot, the true pose and cloud observed.
     env = GraspEnv(objects=["cocoa_box"], perturbation=parse_perturbation("none"))
     obs, _ = env.reset(options={"object": "cocoa_box", "trial": 3, "seed": 0})
