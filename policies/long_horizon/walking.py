@@ -41,8 +41,8 @@ if TYPE_CHECKING:
 WALKER_POLICY = Path(__file__).resolve().parents[2] / "assets" / "policies" / "velocity_walker"
 """The default walker: the velocity teacher at iteration 2,999 (``handroid train velocity``; the
 shipped teacher until session 14), with which the walk, the push and the dock were tuned and
-measured. The later teacher in ``assets/policies/velocity`` (sideways steps) has not been
-validated in this scene; ``--walker`` takes it."""
+measured. The later teacher in ``assets/policies/velocity`` (iteration 6,999: sideways steps,
+push robustness) has not been validated in this scene; ``--walker`` takes it."""
 
 
 @dataclass(frozen=True)
