@@ -21,16 +21,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import torch
-
 from handroid_data.errors import read_json
 from policies.rl_training import (
-    LAST,
     TrainingError,
     TrainSettings,
     TrainSummary,
     check_run_folder,
     task_overrides,
+    trained_iterations,
 )
 
 
@@ -70,14 +68,6 @@ def read_curriculum(path: Path) -> list[CurriculumStage]:
         out.append(CurriculumStage(until, task_config))
         previous = until
     return out
-
-
-def trained_iterations(out: Path) -> int:
-    """How many iterations the run in ``out`` has (its last checkpoint's); 0 without one."""
-    last = Path(out) / "checkpoints" / LAST
-    if not last.exists():
-        return 0
-    return int(torch.load(last, map_location="cpu", weights_only=False)["iter"]) + 1
 
 
 def run_curriculum[T](

@@ -176,6 +176,14 @@ def check_run_folder(out: Path, resume: bool) -> None:
         raise TrainingError(f"{out}: holds a training run already; pass --resume to continue it")
 
 
+def trained_iterations(out: Path) -> int:
+    """How many iterations the run in ``out`` has (its last checkpoint's); 0 without one."""
+    last = Path(out) / "checkpoints" / LAST
+    if not last.exists():
+        return 0
+    return int(torch.load(last, map_location="cpu", weights_only=False)["iter"]) + 1
+
+
 def _write_json(path: Path, payload) -> None:
     with atomic_output(path, "w") as f:
         json.dump(payload, f, indent=None if isinstance(payload, list) else 1)

@@ -304,7 +304,7 @@ def _check_sizes(args: argparse.Namespace) -> None:
     from handroid_data.errors import HandroidError
 
     for flag, value in (("--envs", args.envs), ("--iterations", args.iterations)):
-        if value < 1:
+        if value is not None and value < 1:
             raise HandroidError(f"{flag}: expected an integer >= 1, got {value}")
 
 
@@ -374,8 +374,7 @@ def _train_curriculum(
     for flag, value in (("--iterations", args.iterations), ("--task-config", args.task_config)):
         if value is not None:
             raise HandroidError(f"{flag}: the curriculum's stages set it; pass one or the other")
-    if args.envs < 1:
-        raise HandroidError(f"--envs: expected an integer >= 1, got {args.envs}")
+    _check_sizes(args)
     stages = read_curriculum(args.curriculum)
     settings = TrainSettings(num_envs=args.envs, iterations=stages[-1].until, seed=args.seed)
     summary = run_curriculum(args.out, stages, settings, new_task, saved_task, run, args.resume)

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from handroid_data.cli import main
-from policies.rl_curriculum import read_curriculum, trained_iterations
-from policies.rl_training import TrainingError
+from policies.rl_curriculum import read_curriculum
+from policies.rl_training import TrainingError, trained_iterations
 from policies.velocity.training import saved_task
 
 
